@@ -1,0 +1,3 @@
+"""ORPA for LeRobot. Importing this registers the plugin's config types with lerobot's registries."""
+
+from lerobot_orpa import policies  # noqa: F401
