@@ -1,0 +1,115 @@
+"""act_orpa: the one place ORPA's defaults live (the paper's Table I unless noted)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from lerobot.configs import NormalizationMode, PreTrainedConfig
+from lerobot.optim import AdamConfig
+
+FEEDBACK_MODES = ("discrete", "continuous", "both")
+BASE_CHUNK_SOURCES = ("policy", "dataset")
+
+
+@PreTrainedConfig.register_subclass("act_orpa")
+@dataclass
+class ActOrpaConfig(PreTrainedConfig):
+    """Frozen ACT + Feedback Encoder + Policy Updater.
+
+    base_policy_path: the ACT checkpoint (folder or Hub id) to adapt; read once, at first construction.
+        Its config is then kept in `base_config` and its weights in this policy's checkpoint, so a trained
+        ORPA checkpoint no longer needs the base folder.
+    feedback_mode: what the encoder reads: the `discrete` token, the `continuous` vector, or `both`.
+    use_arm: whether the encoder reads which arm the feedback is for.
+    residual_clamp: largest residual per joint, in the action's own units (radians; the gripper's
+        normalized units): one value for all 14 joints or one per joint.
+    base_chunk_source: where training gets the "bad" chunk the updater corrects: `policy` runs the frozen
+        base on the batch (the paper's Algorithm 2); `dataset` reads the recorded perturbed chunk
+        (`observation.perturbed_action`) and needs no base forward.
+    feedback_vector_scale: metres / radians per unit of the encoder's input, so a 2 cm error is O(1).
+    n_heads: the paper's 6 heads cannot divide hidden 128; 8 can.
+    """
+
+    base_policy_path: str | None = None
+    base_config: dict[str, Any] | None = None
+
+    feedback_mode: str = "discrete"
+    use_arm: bool = True
+    residual_clamp: list[float] = field(default_factory=lambda: [0.3])
+    base_chunk_source: str = "policy"
+
+    feedback_embedding_dim: int = 32
+    feedback_hidden_dim: int = 128
+    feedback_output_dim: int = 64
+    feedback_vector_scale: list[float] = field(default_factory=lambda: [0.05, 0.05, 0.05, 0.5, 0.5, 0.5])
+
+    updater_dim: int = 128
+    updater_layers: int = 2
+    n_heads: int = 8
+    updater_feedforward_dim: int = 512
+    dropout: float = 0.1
+
+    n_action_steps: int | None = None
+
+    optimizer_lr: float = 1e-5
+    optimizer_weight_decay: float = 0.0
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.feedback_mode not in FEEDBACK_MODES:
+            raise ValueError(f"policy.feedback_mode={self.feedback_mode!r}; use one of {list(FEEDBACK_MODES)}")
+        if self.base_chunk_source not in BASE_CHUNK_SOURCES:
+            raise ValueError(
+                f"policy.base_chunk_source={self.base_chunk_source!r}; use one of {list(BASE_CHUNK_SOURCES)}"
+            )
+        if self.updater_dim % self.n_heads:
+            raise ValueError(
+                f"policy.n_heads={self.n_heads} does not divide policy.updater_dim={self.updater_dim}; "
+                "pick a divisor (e.g. 8 for 128)"
+            )
+        if len(self.residual_clamp) not in (1, 14) or min(self.residual_clamp) <= 0:
+            raise ValueError(
+                f"policy.residual_clamp={self.residual_clamp}; give one positive limit or one per action joint"
+            )
+        if len(self.feedback_vector_scale) != 6 or min(self.feedback_vector_scale) <= 0:
+            raise ValueError("policy.feedback_vector_scale needs 6 positive values (m, m, m, rad, rad, rad)")
+        if self.base_config is None:
+            if self.base_policy_path is None:
+                raise ValueError(
+                    "policy.base_policy_path is not set; ORPA adapts a pretrained ACT: pass "
+                    "--policy.base_policy_path=<ACT checkpoint folder or Hub id>"
+                )
+            from lerobot_orpa.policies.frozen_base import read_act_config
+
+            self.base_config = read_act_config(self.base_policy_path)
+
+    @property
+    def base_chunk_size(self) -> int:
+        return int(self.base_config["chunk_size"])
+
+    @property
+    def normalization_mapping(self) -> dict[str, NormalizationMode]:
+        """The base's mapping: what the base sees is normalized as it was in the base's training."""
+        return {k: NormalizationMode(v) for k, v in self.base_config["normalization_mapping"].items()}
+
+    def get_optimizer_preset(self) -> AdamConfig:
+        return AdamConfig(lr=self.optimizer_lr, weight_decay=self.optimizer_weight_decay)
+
+    def get_scheduler_preset(self) -> None:
+        return None
+
+    def validate_features(self) -> None:
+        """Checked against the base in the policy, which knows the base's features."""
+
+    @property
+    def observation_delta_indices(self) -> None:
+        return None
+
+    @property
+    def action_delta_indices(self) -> list[int]:
+        return list(range(self.base_chunk_size))
+
+    @property
+    def reward_delta_indices(self) -> None:
+        return None

@@ -1,0 +1,279 @@
+"""act_orpa: a frozen ACT whose action chunk gets a feedback-conditioned joint-space residual."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F  # noqa: N812
+from lerobot.configs.types import FeatureType
+from lerobot.policies.pretrained import PreTrainedPolicy
+from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
+from torch import Tensor, nn
+
+from lerobot_orpa.feedback import (
+    ARMS,
+    FEEDBACK_ARM,
+    FEEDBACK_TOKEN,
+    FEEDBACK_VECTOR,
+    NONE,
+    PERTURBED_ACTION,
+    VECTOR_DIM,
+    VOCAB,
+    FeedbackError,
+)
+from lerobot_orpa.policies.act_orpa.configuration_act_orpa import ActOrpaConfig
+from lerobot_orpa.policies.act_orpa.encoder import FeedbackEncoder
+from lerobot_orpa.policies.act_orpa.updater import PolicyUpdater
+from lerobot_orpa.policies.frozen_base import action_scale, build_act, load_act, read_base_stats
+
+BACKBONE_FEATURE_DIM = {"resnet18": 512, "resnet34": 512}
+
+
+@dataclass
+class FeedbackBatch:
+    token: Tensor  # (B,) long
+    vector: Tensor  # (B, 6) float
+    arm: Tensor  # (B,) long
+
+    @property
+    def given(self) -> Tensor:
+        return self.token != NONE
+
+    def same_as(self, other: FeedbackBatch | None) -> bool:
+        return (
+            other is not None
+            and torch.equal(self.token, other.token)
+            and torch.equal(self.vector, other.vector)
+            and torch.equal(self.arm, other.arm)
+        )
+
+
+def _integral(batch: dict[str, Tensor], key: str, size: int, n: int, device, what: str) -> Tensor:
+    value = batch.get(key)
+    if value is None:
+        return torch.zeros(n, dtype=torch.long, device=device)
+    value = torch.as_tensor(value, device=device).reshape(-1)
+    if value.shape[0] != n:
+        raise FeedbackError(f"{key} has {value.shape[0]} values for a batch of {n}; give one per sample")
+    if not torch.isfinite(value.float()).all() or (value.float() != value.float().round()).any():
+        raise FeedbackError(f"{key}={value.tolist()} is not an integer index; give {what}")
+    value = value.long()
+    if (value < 0).any() or (value >= size).any():
+        raise FeedbackError(f"{key}={value.tolist()} is outside 0..{size - 1}; give {what}")
+    return value
+
+
+def read_feedback(batch: dict[str, Tensor], n: int, device: torch.device) -> FeedbackBatch:
+    """The batch's feedback, validated; absent keys mean no feedback."""
+    token = _integral(batch, FEEDBACK_TOKEN, len(VOCAB), n, device, f"an index into {list(VOCAB)}")
+    arm = _integral(batch, FEEDBACK_ARM, len(ARMS), n, device, "0 (both), 1 (left) or 2 (right)")
+    vector = batch.get(FEEDBACK_VECTOR)
+    if vector is None:
+        vector = torch.zeros(n, VECTOR_DIM, device=device)
+    else:
+        vector = torch.as_tensor(vector, device=device).float()
+        if vector.numel() != n * VECTOR_DIM:
+            raise FeedbackError(
+                f"{FEEDBACK_VECTOR} has shape {tuple(vector.shape)}; give ({n}, {VECTOR_DIM}): "
+                "dx, dy, dz [m], droll, dpitch, dyaw [rad]"
+            )
+        vector = vector.reshape(n, VECTOR_DIM)
+        if not torch.isfinite(vector).all():
+            raise FeedbackError(f"{FEEDBACK_VECTOR} holds NaN or inf; give finite values (zeros if unknown)")
+    return FeedbackBatch(token=token, vector=vector, arm=arm)
+
+
+class ActOrpaPolicy(PreTrainedPolicy):
+    """ORPA: a_final = a_base + clamp(g(f(feedback), obs, a_base)), and exactly a_base without feedback."""
+
+    config_class = ActOrpaConfig
+    name = "act_orpa"
+
+    def __init__(self, config: ActOrpaConfig, weights_from_checkpoint: bool = False, **kwargs):
+        super().__init__(config)
+        self.config = config
+        if weights_from_checkpoint:
+            self.base = build_act(config.base_config)
+            scale = torch.ones(self.base.config.action_feature.shape[0])
+        else:
+            self.base = load_act(config.base_policy_path, config.base_config)
+            scale = action_scale(self.base.config, read_base_stats(config.base_policy_path))
+        base_cfg = self.base.config
+        self._check_features(base_cfg)
+        if config.n_action_steps is None:
+            config.n_action_steps = base_cfg.n_action_steps
+        if not 0 < config.n_action_steps <= base_cfg.chunk_size:
+            raise ValueError(
+                f"policy.n_action_steps={config.n_action_steps} must be in 1..{base_cfg.chunk_size} "
+                "(the base's chunk_size)"
+            )
+        action_dim = base_cfg.action_feature.shape[0]
+        clamp = torch.tensor(config.residual_clamp, dtype=torch.float32).expand(action_dim).clone()
+        # Joint units per normalized unit: the clamp is stated in joint units, the residual lives in the
+        # base's normalized action space.
+        self.register_buffer("action_scale", scale.float())
+        self.register_buffer("residual_clamp", clamp)
+
+        self.encoder = FeedbackEncoder(
+            mode=config.feedback_mode,
+            use_arm=config.use_arm,
+            embedding_dim=config.feedback_embedding_dim,
+            hidden_dim=config.feedback_hidden_dim,
+            output_dim=config.feedback_output_dim,
+            vector_scale=config.feedback_vector_scale,
+        )
+        self.image_keys = list(base_cfg.image_features)
+        self.updater = PolicyUpdater(
+            feedback_dim=config.feedback_output_dim,
+            state_dim=base_cfg.robot_state_feature.shape[0] if base_cfg.robot_state_feature else None,
+            env_state_dim=base_cfg.env_state_feature.shape[0] if base_cfg.env_state_feature else None,
+            n_cameras=len(self.image_keys),
+            image_feature_dim=BACKBONE_FEATURE_DIM.get(base_cfg.vision_backbone, 2048),
+            chunk_size=base_cfg.chunk_size,
+            action_dim=action_dim,
+            dim=config.updater_dim,
+            n_layers=config.updater_layers,
+            n_heads=config.n_heads,
+            feedforward_dim=config.updater_feedforward_dim,
+            dropout=config.dropout,
+        )
+        self._image_features: list[Tensor] = []
+        if self.image_keys:
+            self.base.model.backbone.register_forward_hook(self._keep_backbone_features)
+        self.reset()
+
+    @classmethod
+    def from_pretrained(cls, pretrained_name_or_path, **kwargs):
+        """The base's weights come from this checkpoint, so the base folder may be gone."""
+        kwargs.setdefault("strict", True)
+        return super().from_pretrained(pretrained_name_or_path, weights_from_checkpoint=True, **kwargs)
+
+    def _check_features(self, base_cfg) -> None:
+        """The dataset (or env) must be the robot the base was trained on."""
+        cfg = self.config
+        mine = {**(cfg.input_features or {}), **(cfg.output_features or {})}
+        theirs = {**base_cfg.input_features, **base_cfg.output_features}
+        for key, feature in theirs.items():
+            if key in mine and tuple(mine[key].shape) != tuple(feature.shape):
+                raise ValueError(
+                    f"feature '{key}' has shape {tuple(mine[key].shape)} here but {tuple(feature.shape)} in the "
+                    f"base ACT ({cfg.base_policy_path}); use a dataset of the robot and cameras the base was "
+                    "trained on, or a base trained on this dataset"
+                )
+        if mine and ACTION not in mine:
+            raise ValueError("the dataset has no 'action' feature; ORPA trains on reference actions")
+
+    def train(self, mode: bool = True):
+        """The base stays in eval mode: ACT's dropout and VAE branch must not switch on."""
+        super().train(mode)
+        self.base.eval()
+        return self
+
+    def trainable_named_parameters(self) -> Iterator[tuple[str, nn.Parameter]]:
+        return ((n, p) for n, p in self.named_parameters() if not n.startswith("base."))
+
+    def get_optim_params(self) -> list[nn.Parameter]:
+        return [p for _, p in self.trainable_named_parameters()]
+
+    def reset(self):
+        self.base.reset()
+        self._chunk: Tensor | None = None  # (B, n_action_steps, A) the base's actions, normalized
+        self._context: dict[str, Tensor | list[Tensor] | None] = {}
+        self._final: Tensor | None = None
+        self._feedback: FeedbackBatch | None = None
+        self._step = 0
+
+    def _keep_backbone_features(self, module, inputs, output) -> None:
+        self._image_features.append(output["feature_map"])
+
+    def _context_of(self, batch: dict[str, Tensor], image_maps: list[Tensor]) -> dict:
+        return {
+            "state": batch.get(OBS_STATE),
+            "env_state": batch.get(OBS_ENV_STATE),
+            "image_features": [m.mean(dim=(2, 3)) for m in image_maps] or None,
+        }
+
+    def _base_chunk(self, batch: dict[str, Tensor]) -> tuple[Tensor, list[Tensor]]:
+        """The base's normalized chunk, and the backbone features it computed on the way."""
+        self._image_features = []
+        chunk = self.base.predict_action_chunk(batch)
+        maps, self._image_features = self._image_features, []
+        return chunk, maps
+
+    def _residual(self, feedback: FeedbackBatch, base_chunk: Tensor, context: dict) -> Tensor:
+        latent = self.encoder(feedback.token, feedback.vector, feedback.arm)
+        residual = self.updater(latent, base_chunk, **context)
+        limit = self.residual_clamp / self.action_scale
+        return torch.maximum(torch.minimum(residual, limit), -limit)
+
+    def _corrected(self, feedback: FeedbackBatch, base_chunk: Tensor, context: dict) -> Tensor:
+        """base + residual where feedback was given; the base itself, untouched, where it was not."""
+        given = feedback.given
+        if not given.any():
+            return base_chunk
+        residual = self._residual(feedback, base_chunk, context)
+        return torch.where(given[:, None, None], base_chunk + residual, base_chunk)
+
+    @torch.no_grad()
+    def predict_action_chunk(self, batch: dict[str, Tensor]) -> Tensor:
+        self.eval()
+        chunk, maps = self._base_chunk(batch)
+        feedback = read_feedback(batch, chunk.shape[0], chunk.device)
+        return self._corrected(feedback, chunk, self._context_of(batch, maps))
+
+    @torch.no_grad()
+    def select_action(self, batch: dict[str, Tensor]) -> Tensor:
+        """ACT's chunk queue; feedback that changes mid-chunk re-corrects the rest of the chunk at once,
+        from the chunk's own context, without re-running the base."""
+        self.eval()
+        if self._chunk is None or self._step >= self.config.n_action_steps:
+            chunk, maps = self._base_chunk(batch)
+            self._chunk = chunk
+            self._context = self._context_of(batch, maps)
+            self._feedback = None
+            self._step = 0
+        feedback = read_feedback(batch, self._chunk.shape[0], self._chunk.device)
+        if not feedback.same_as(self._feedback):
+            self._final = self._corrected(feedback, self._chunk, self._context)[:, : self.config.n_action_steps]
+            self._feedback = feedback
+        action = self._final[:, self._step]
+        self._step += 1
+        return action
+
+    def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
+        """MSE(base chunk + residual, reference chunk), over valid steps of samples that carry feedback."""
+        if self.config.base_chunk_source == "dataset":
+            if PERTURBED_ACTION not in batch:
+                raise ValueError(
+                    f"policy.base_chunk_source=dataset needs '{PERTURBED_ACTION}' in the dataset; make the "
+                    "dataset with lerobot-orpa-perturb, or use --policy.base_chunk_source=policy"
+                )
+            base_chunk = batch[PERTURBED_ACTION]
+            k = self.base.config.chunk_size
+            if base_chunk.shape[1] < k:
+                raise ValueError(
+                    f"'{PERTURBED_ACTION}' holds chunks of {base_chunk.shape[1]} steps but the base's chunk_size "
+                    f"is {k}; re-run lerobot-orpa-perturb with --chunk_size={k}"
+                )
+            base_chunk = base_chunk[:, :k]
+            maps = []
+            if self.image_keys:
+                with torch.no_grad():
+                    maps = [self.base.model.backbone(batch[key])["feature_map"] for key in self.image_keys]
+        else:
+            with torch.no_grad():
+                base_chunk, maps = self._base_chunk(batch)
+        target = batch[ACTION]
+        feedback = read_feedback(batch, target.shape[0], target.device)
+        residual = self._residual(feedback, base_chunk, self._context_of(batch, maps))
+        final = base_chunk + residual
+        valid = ~batch["action_is_pad"] & feedback.given[:, None]
+        err = F.mse_loss(final, target, reduction="none").mean(-1)
+        loss = (err * valid).sum() / valid.sum().clamp_min(1)
+        base_err = (F.mse_loss(base_chunk, target, reduction="none").mean(-1) * valid).sum()
+        return loss, {
+            "base_mse": (base_err / valid.sum().clamp_min(1)).item(),
+            "residual_abs": residual.abs().mean().item(),
+        }

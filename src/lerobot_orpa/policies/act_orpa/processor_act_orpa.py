@@ -1,0 +1,100 @@
+"""act_orpa's processors: the base's normalization, and feedback passed through untouched."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import torch
+from lerobot.configs.types import FeatureType, PipelineFeatureType, PolicyFeature
+from lerobot.processor import (
+    AddBatchDimensionProcessorStep,
+    DeviceProcessorStep,
+    NormalizerProcessorStep,
+    ObservationProcessorStep,
+    PolicyAction,
+    PolicyProcessorPipeline,
+    ProcessorStepRegistry,
+    RenameObservationsProcessorStep,
+    UnnormalizerProcessorStep,
+)
+from lerobot.processor.factory import make_policy_processor_pipelines
+from lerobot.utils.constants import ACTION
+
+from lerobot_orpa.feedback import FEEDBACK_ARM, FEEDBACK_KEYS, FEEDBACK_TOKEN, PERTURBED_ACTION
+from lerobot_orpa.policies.frozen_base import act_config_from_dict, read_base_stats
+
+
+@ProcessorStepRegistry.register(name="orpa_feedback_batch_processor")
+@dataclass
+class FeedbackBatchStep(ObservationProcessorStep):
+    """Adds the batch dimension to unbatched feedback and makes token / arm integer indices.
+
+    lerobot's own batch step only knows state and image keys, and env observations arrive as float.
+    """
+
+    def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
+        observation = dict(observation)
+        for key in FEEDBACK_KEYS:
+            if key not in observation:
+                continue
+            value = torch.as_tensor(observation[key])
+            if value.dim() <= 1:
+                value = value.reshape(1, -1)
+            if key in (FEEDBACK_TOKEN, FEEDBACK_ARM) and value.dtype != torch.long:
+                # Non-integral values are kept as they are so that the policy can reject them.
+                if torch.isfinite(value).all() and (value == value.round()).all():
+                    value = value.long()
+            observation[key] = value
+        return observation
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        return features
+
+
+def _base_features(base_cfg, config) -> dict[str, PolicyFeature]:
+    """What gets normalized: the base's own inputs and action, plus the recorded perturbed chunk
+    (as an action) when training reads it."""
+    features = {**base_cfg.input_features, **base_cfg.output_features}
+    if config.base_chunk_source == "dataset":
+        features[PERTURBED_ACTION] = PolicyFeature(
+            type=FeatureType.ACTION, shape=(base_cfg.chunk_size, *base_cfg.action_feature.shape)
+        )
+    return features
+
+
+def make_act_orpa_pre_post_processors(
+    config,
+    dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None,
+) -> tuple[
+    PolicyProcessorPipeline[dict[str, Any], dict[str, Any]],
+    PolicyProcessorPipeline[PolicyAction, PolicyAction],
+]:
+    """Rename -> batch -> feedback batch -> device -> normalize with the BASE's stats; unnormalize the action
+    with the base's action stats. `dataset_stats` (the corrective dataset's) are deliberately unused: the
+    frozen base must see inputs scaled as in its own training."""
+    base_cfg = act_config_from_dict(config.base_config)
+    stats = read_base_stats(config.base_policy_path)
+    if config.base_chunk_source == "dataset":
+        stats = {**stats, PERTURBED_ACTION: stats[ACTION]}
+    return make_policy_processor_pipelines(
+        input_steps=[
+            RenameObservationsProcessorStep(rename_map={}),
+            AddBatchDimensionProcessorStep(),
+            FeedbackBatchStep(),
+            DeviceProcessorStep(device=config.device),
+            NormalizerProcessorStep(
+                features=_base_features(base_cfg, config),
+                norm_map=base_cfg.normalization_mapping,
+                stats=stats,
+            ),
+        ],
+        output_steps=[
+            UnnormalizerProcessorStep(
+                features=base_cfg.output_features, norm_map=base_cfg.normalization_mapping, stats=stats
+            ),
+            DeviceProcessorStep(device="cpu"),
+        ],
+    )

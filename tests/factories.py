@@ -1,0 +1,138 @@
+"""Tiny real artefacts for tests: an ACT checkpoint saved as lerobot saves one, and LeRobotDatasets."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+from lerobot.configs.types import FeatureType, NormalizationMode, PolicyFeature
+from lerobot.datasets import LeRobotDataset
+from lerobot.policies.act.configuration_act import ACTConfig
+from lerobot.policies.act.modeling_act import ACTPolicy
+from lerobot.policies.factory import make_pre_post_processors
+
+from lerobot_orpa.feedback import DATASET_FEATURES, PERTURBED_ACTION, Feedback
+
+STATE_DIM = 14
+ENV_DIM = 7
+
+
+def act_stats(image_shape: tuple[int, int, int] | None = None, env_dim: int = ENV_DIM) -> dict:
+    gen = torch.Generator().manual_seed(0)
+    stats = {
+        "observation.state": {
+            "mean": torch.randn(STATE_DIM, generator=gen) * 0.1,
+            "std": torch.rand(STATE_DIM, generator=gen) + 0.5,
+            "min": -torch.ones(STATE_DIM),
+            "max": torch.ones(STATE_DIM),
+        },
+        "action": {
+            "mean": torch.randn(STATE_DIM, generator=gen) * 0.1,
+            "std": torch.rand(STATE_DIM, generator=gen) * 0.5 + 0.25,
+            "min": -torch.ones(STATE_DIM),
+            "max": torch.ones(STATE_DIM),
+        },
+    }
+    if env_dim:
+        stats["observation.environment_state"] = {
+            "mean": torch.zeros(env_dim),
+            "std": torch.ones(env_dim),
+            "min": -torch.ones(env_dim) * 0.5,
+            "max": torch.ones(env_dim) * 0.5,
+        }
+    if image_shape:
+        c = image_shape[0]
+        stats["observation.images.top"] = {
+            "mean": torch.full((c, 1, 1), 0.5),
+            "std": torch.full((c, 1, 1), 0.25),
+            "min": torch.zeros(c, 1, 1),
+            "max": torch.ones(c, 1, 1),
+        }
+    return stats
+
+
+def make_tiny_act(
+    path: Path,
+    chunk_size: int = 10,
+    n_action_steps: int = 5,
+    image_shape: tuple[int, int, int] | None = None,
+    env_dim: int = ENV_DIM,
+    seed: int = 0,
+) -> Path:
+    """A small, randomly initialised ACT with its processors, saved as a lerobot-train checkpoint is."""
+    torch.manual_seed(seed)
+    inputs = {"observation.state": PolicyFeature(FeatureType.STATE, (STATE_DIM,))}
+    if env_dim:
+        inputs["observation.environment_state"] = PolicyFeature(FeatureType.ENV, (env_dim,))
+    if image_shape:
+        inputs["observation.images.top"] = PolicyFeature(FeatureType.VISUAL, image_shape)
+    config = ACTConfig(
+        input_features=inputs,
+        output_features={"action": PolicyFeature(FeatureType.ACTION, (STATE_DIM,))},
+        chunk_size=chunk_size,
+        n_action_steps=n_action_steps,
+        dim_model=32,
+        n_heads=2,
+        dim_feedforward=64,
+        n_encoder_layers=1,
+        n_decoder_layers=1,
+        n_vae_encoder_layers=1,
+        latent_dim=4,
+        pretrained_backbone_weights=None,
+        device="cpu",
+        normalization_mapping={
+            "VISUAL": NormalizationMode.MEAN_STD,
+            "STATE": NormalizationMode.MEAN_STD,
+            "ENV": NormalizationMode.MIN_MAX,
+            "ACTION": NormalizationMode.MEAN_STD,
+        },
+    )
+    policy = ACTPolicy(config)
+    pre, post = make_pre_post_processors(config, dataset_stats=act_stats(image_shape, env_dim))
+    policy.save_pretrained(path)
+    pre.save_pretrained(path)
+    post.save_pretrained(path)
+    return path
+
+
+def dataset_features(chunk_size: int | None = None, env_dim: int = ENV_DIM, image_shape=None) -> dict:
+    features = {
+        "observation.state": {"dtype": "float32", "shape": (STATE_DIM,), "names": None},
+        "action": {"dtype": "float32", "shape": (STATE_DIM,), "names": None},
+        **DATASET_FEATURES,
+    }
+    if env_dim:
+        features["observation.environment_state"] = {"dtype": "float32", "shape": (env_dim,), "names": None}
+    if image_shape:
+        features["observation.images.top"] = {
+            "dtype": "image",
+            "shape": (image_shape[1], image_shape[2], image_shape[0]),
+            "names": ["height", "width", "channel"],
+        }
+    if chunk_size:
+        features[PERTURBED_ACTION] = {"dtype": "float32", "shape": (chunk_size, STATE_DIM), "names": None}
+    return features
+
+
+def write_dataset(root: Path, repo_id: str, features: dict, episodes: list[list[dict]], fps: int = 50):
+    """Writes episodes (lists of frame dicts) with lerobot's own writer; returns the dataset."""
+    ds = LeRobotDataset.create(repo_id=repo_id, fps=fps, root=root, features=features, use_videos=False)
+    for frames in episodes:
+        for frame in frames:
+            ds.add_frame({**frame, "task": "toy"})
+        ds.save_episode()
+    ds.finalize()
+    return ds
+
+
+def toy_offsets(words: list[str], scale: float = 0.2) -> dict[str, np.ndarray]:
+    """A distinct, known joint offset per word (the residual a toy ORPA must learn)."""
+    rng = np.random.default_rng(0)
+    return {w: (rng.uniform(-1, 1, STATE_DIM) * scale).astype(np.float32) for w in words}
+
+
+def feedback_frame(word: str, magnitude: float = 0.02, arm: int = 1) -> dict:
+    if word in ("none", "good"):
+        return Feedback(token=word, arm=arm).as_frame()
+    return Feedback.directional(word, magnitude, arm).as_frame()
