@@ -1,0 +1,318 @@
+"""Scripted demonstrations: waypoints on gym-aloha's mocap task, recorded as joint trajectories.
+
+Each arm's grip point follows interpolated waypoints (approach, descend, grasp, lift, meet, hand over or
+insert, retreat). The plan runs on the end-effector (mocap) model, and the joint positions it reaches are
+the joint-space actions replayed in the joint task. What made this reliable (SIM-NOTES): the weld's
+default 13.5 cm relative pose is zeroed so the mocap sits on gripper_link, the weld is stiffened, the
+mocap starts where the gripper is (no lurch at t=0), grasps are yawed along the object's faces from the
+arm's side, and the meet/insert targets are corrected from where the objects really are in hand.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+from gym_aloha.constants import (
+    DT,
+    START_ARM_POSE,
+    normalize_puppet_gripper_position,
+    unnormalize_puppet_gripper_position,
+)
+
+from lerobot_orpa.sim.aloha_sim import ARMS, GRIP_OFFSET, grip_pose, load_physics
+from lerobot_orpa.sim.tasks import ASSETS, INSERTION, TRANSFER_CUBE, check_object_pose, check_task
+
+EPISODE_STEPS = 400
+# Named phases and their first step, per task: callers start a perturbation in a named phase.
+PHASES: dict[str, list[tuple[str, int]]] = {
+    TRANSFER_CUBE: [
+        ("approach", 0),
+        ("descend", 90),
+        ("grasp", 130),
+        ("lift", 160),
+        ("meet", 200),
+        ("handover", 260),
+        ("retreat", 320),
+    ],
+    INSERTION: [
+        ("approach", 0),
+        ("descend", 90),
+        ("grasp", 130),
+        ("lift", 160),
+        ("meet", 200),
+        ("insert", 270),
+        ("hold", 340),
+    ],
+}
+_T = {task: dict(phases) for task, phases in PHASES.items()}
+OPEN, CLOSED = 1.0, 0.0
+# Gripper command at the start pose, so the first action matches where the fingers are.
+START_GRIPPER = float(normalize_puppet_gripper_position(START_ARM_POSE[6]))
+_ARM_BASE = {"left": np.array([-0.469, 0.5]), "right": np.array([0.469, 0.5])}
+
+
+@dataclass
+class EEPerturbation:
+    """A constant world-frame offset (dx, dy, dz, droll, dpitch, dyaw) of one arm's grip point from start_step on.
+
+    The offset is blended in over ramp_steps so the arm is not yanked; the timing of every phase is unchanged,
+    so frame t of a perturbed episode aligns with frame t of its reference.
+    """
+
+    arm: str
+    offset: np.ndarray
+    start_step: int = 0
+    ramp_steps: int = 10
+
+    def __post_init__(self):
+        if self.arm not in ARMS:
+            raise ValueError(f"EEPerturbation.arm is {self.arm!r}; use one of {list(ARMS)}")
+        self.offset = np.asarray(self.offset, dtype=np.float64).reshape(-1)
+        if self.offset.shape != (6,) or not np.isfinite(self.offset).all():
+            raise ValueError("EEPerturbation.offset needs 6 finite values: dx, dy, dz, droll, dpitch, dyaw")
+        if not 0 <= self.start_step < EPISODE_STEPS:
+            raise ValueError(f"EEPerturbation.start_step is {self.start_step}; use 0..{EPISODE_STEPS - 1}")
+        if self.ramp_steps < 0:
+            raise ValueError(f"EEPerturbation.ramp_steps is {self.ramp_steps}; use >= 0")
+
+    def weight(self, step: int) -> float:
+        if step < self.start_step:
+            return 0.0
+        return min(1.0, (step - self.start_step + 1) / (self.ramp_steps + 1))
+
+
+def _axis_quat(axis, angle: float) -> np.ndarray:
+    q = np.zeros(4)
+    mujoco.mju_axisAngle2Quat(q, np.asarray(axis, dtype=np.float64), angle)
+    return q
+
+
+def _mul(*quats) -> np.ndarray:
+    out = np.array([1.0, 0.0, 0.0, 0.0])
+    for q in quats:
+        res = np.zeros(4)
+        mujoco.mju_mulQuat(res, out, q)
+        out = res
+    return out
+
+
+def _euler_world(droll: float, dpitch: float, dyaw: float) -> np.ndarray:
+    """Rotation about world x, then y, then z."""
+    return _mul(_axis_quat([0, 0, 1], dyaw), _axis_quat([0, 1, 0], dpitch), _axis_quat([1, 0, 0], droll))
+
+
+def _rot(q) -> np.ndarray:
+    m = np.zeros(9)
+    mujoco.mju_quat2Mat(m, np.asarray(q, dtype=np.float64))
+    return m.reshape(3, 3)
+
+
+def _slerp(q0, q1, s: float) -> np.ndarray:
+    q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
+    dot = float(np.dot(q0, q1))
+    if dot < 0:
+        q1, dot = -q1, -dot
+    if dot > 0.9995:
+        q = q0 + s * (q1 - q0)
+    else:
+        theta = np.arccos(dot)
+        q = (np.sin((1 - s) * theta) * q0 + np.sin(s * theta) * q1) / np.sin(theta)
+    return q / np.linalg.norm(q)
+
+
+def _down_quat(yaw: float, pitch: float = np.pi / 2) -> np.ndarray:
+    """Gripper pointing along heading `yaw`, tilted down by `pitch` (pi/2 = straight down)."""
+    return _mul(_axis_quat([0, 0, 1], yaw), _axis_quat([0, 1, 0], pitch))
+
+
+@dataclass
+class _Waypoint:
+    t: int
+    pos: np.ndarray
+    quat: np.ndarray
+    gripper: float
+
+
+@dataclass
+class _Plan:
+    """Waypoints per arm; targets after `measure_step` are refined from the objects' real in-hand poses."""
+
+    left: list[_Waypoint] = field(default_factory=list)
+    right: list[_Waypoint] = field(default_factory=list)
+
+    def target(self, arm: str, t: int) -> tuple[np.ndarray, np.ndarray, float]:
+        wps = getattr(self, arm)
+        if t >= wps[-1].t:
+            w = wps[-1]
+            return w.pos, w.quat, w.gripper
+        k = max(i for i, w in enumerate(wps) if w.t <= t)
+        a, b = wps[k], wps[k + 1]
+        s = (t - a.t) / (b.t - a.t)
+        return a.pos + s * (b.pos - a.pos), _slerp(a.quat, b.quat, s), a.gripper + s * (b.gripper - a.gripper)
+
+
+def _transfer_plan(cube, start, measured) -> _Plan:
+    """Right arm picks the cube and lifts it to the meet point; the left arm takes it from the side."""
+    t = _T[TRANSFER_CUBE]
+    c = np.array([cube[0], cube[1], 0.02])  # the cube rests on the table (z = half its size)
+    # Straight-down grasp, fingers closing along world y (the cube's faces), facing away from the right base.
+    q_pick = _down_quat(np.pi)
+    q_meet_r = _down_quat(np.pi, np.pi / 3)
+    q_meet_l = _mul(_axis_quat([1, 0, 0], np.pi / 2))  # horizontal toward +x, fingers closing along z
+    meet_r = np.array([0.06, 0.5, 0.26])
+    held = measured.get("cube", meet_r + np.array([-0.0, 0, 0]))
+    grip_l = held + np.array([-0.015, 0.0, 0.0])
+    p0l, q0l = start["left"]
+    p0r, q0r = start["right"]
+    W = _Waypoint
+    right = [
+        W(0, p0r, q0r, START_GRIPPER),
+        W(t["descend"], c + [0, 0, 0.10], q_pick, OPEN),
+        W(t["grasp"], c + [0, 0, -0.005], q_pick, OPEN),
+        W(t["lift"], c + [0, 0, -0.005], q_pick, CLOSED),
+        W(t["meet"], meet_r, q_meet_r, CLOSED),
+        W(t["handover"] + 30, meet_r, q_meet_r, CLOSED),
+        W(t["retreat"], meet_r, q_meet_r, OPEN),
+        W(t["retreat"] + 40, meet_r + [0.10, 0, 0.03], q_meet_r, OPEN),
+    ]
+    left = [
+        W(0, p0l, q0l, START_GRIPPER),
+        W(t["meet"], grip_l + [-0.12, 0, 0], q_meet_l, OPEN),
+        W(t["handover"], grip_l + [-0.12, 0, 0], q_meet_l, OPEN),
+        W(t["handover"] + 30, grip_l, q_meet_l, OPEN),
+        W(t["retreat"] - 10, grip_l, q_meet_l, CLOSED),
+        W(t["retreat"] + 40, grip_l + [-0.10, 0, 0], q_meet_l, CLOSED),
+    ]
+    return _Plan(left=left, right=right)
+
+
+PEG_HALF, PIN_HALF = 0.06, 0.04  # peg half-length; the pin's half-length inside the socket
+
+
+def _insertion_plan(pose, start, measured) -> _Plan:
+    """Right arm picks the peg, left the socket; both lift, align on x, and the peg slides onto the pin."""
+    t = _T[INSERTION]
+    peg = np.array([pose[0], pose[1], 0.01])
+    socket = np.array([pose[7], pose[8], 0.022])
+    q_r, q_l = _down_quat(np.pi), _down_quat(0.0)
+    lift_r, lift_l = np.array([0.16, 0.5, 0.22]), np.array([-0.10, 0.5, 0.22])
+    # Where each arm's grip point must go so the objects (as actually held) line up on one axis.
+    off_peg = measured.get("peg_in_hand", np.zeros(3))  # object minus grip point, world frame
+    off_socket = measured.get("socket_in_hand", np.zeros(3))
+    socket_at = lift_l + off_socket
+    align = socket_at + [PEG_HALF + PEG_HALF + 0.03, 0, 0]
+    inserted = socket_at + [PEG_HALF + PIN_HALF - 0.008, 0, 0]
+    p0l, q0l = start["left"]
+    p0r, q0r = start["right"]
+    W = _Waypoint
+    right = [
+        W(0, p0r, q0r, START_GRIPPER),
+        W(t["descend"], peg + [0, 0, 0.10], q_r, OPEN),
+        W(t["grasp"], peg + [0, 0, 0.0], q_r, OPEN),
+        W(t["lift"], peg + [0, 0, 0.0], q_r, CLOSED),
+        W(t["meet"], lift_r, q_r, CLOSED),
+        W(t["insert"], align - off_peg, q_r, CLOSED),
+        W(t["hold"], inserted - off_peg, q_r, CLOSED),
+    ]
+    left = [
+        W(0, p0l, q0l, START_GRIPPER),
+        W(t["descend"], socket + [0, 0, 0.10], q_l, OPEN),
+        W(t["grasp"], socket + [0, 0, 0.0], q_l, OPEN),
+        W(t["lift"], socket + [0, 0, 0.0], q_l, CLOSED),
+        W(t["meet"], lift_l, q_l, CLOSED),
+    ]
+    return _Plan(left=left, right=right)
+
+
+def _measure(task: str, physics) -> dict[str, np.ndarray]:
+    """Where the objects really are once held, for the targets that depend on it."""
+    obj = physics.data.qpos[16:]
+    if task == TRANSFER_CUBE:
+        return {"cube": obj[:3].copy()}
+    return {
+        "peg_in_hand": obj[:3] - grip_pose(physics, "right")[0],
+        "socket_in_hand": obj[7:10] - grip_pose(physics, "left")[0],
+    }
+
+
+_PLANNERS = {TRANSFER_CUBE: _transfer_plan, INSERTION: _insertion_plan}
+# Step at which in-hand object poses are measured (the objects are lifted and settled by then).
+_MEASURE_STEP = {TRANSFER_CUBE: _T[TRANSFER_CUBE]["meet"] + 20, INSERTION: _T[INSERTION]["meet"]}
+
+
+def _mocap_physics(task: str):
+    """The mocap model with the weld's relative pose zeroed (mocap frame = gripper_link) and stiffened."""
+    physics = load_physics(ASSETS[task][1])
+    model = physics.model
+    model.eq_data[:, :10] = 0.0
+    model.eq_data[:, 6] = 1.0  # identity relative quaternion
+    model.eq_solref[:] = [0.004, 1.0]
+    model.eq_solimp[:, :3] = [0.95, 0.99, 0.001]
+    return physics
+
+
+def scripted_trajectory(task: str, object_pose, perturbation: EEPerturbation | None = None) -> np.ndarray:
+    """(400, 14) joint-position actions of a scripted demo with the objects at object_pose.
+
+    With a perturbation, that arm's grip-point targets are offset from its start_step on (see EEPerturbation).
+    """
+    check_task(task)
+    pose = check_object_pose(task, object_pose)
+    physics = _mocap_physics(task)
+    with physics.reset_context():
+        physics.data.qpos[:16] = START_ARM_POSE
+        physics.data.qpos[16:] = pose
+    start = {arm: grip_pose(physics, arm) for arm in ARMS}
+    for i, arm in enumerate(ARMS):
+        body = f"vx300s_{arm}/gripper_link"
+        physics.data.mocap_pos[i] = physics.named.data.xpos[body]
+        physics.data.mocap_quat[i] = physics.named.data.xquat[body]
+    measured: dict[str, np.ndarray] = {}
+    plan = _PLANNERS[task](pose, start, measured)
+    n_substeps = round(DT / physics.model.opt.timestep)
+    actions = np.zeros((EPISODE_STEPS, 14))
+    for t in range(EPISODE_STEPS):
+        if t == _MEASURE_STEP[task]:
+            measured.update(_measure(task, physics))
+            plan = _PLANNERS[task](pose, start, measured)
+        grippers = []
+        for i, arm in enumerate(ARMS):
+            pos, quat, grip = plan.target(arm, t)
+            if perturbation is not None and perturbation.arm == arm:
+                w = perturbation.weight(t)
+                pos = pos + w * perturbation.offset[:3]
+                quat = _mul(_euler_world(*(w * perturbation.offset[3:])), quat)
+            physics.data.mocap_pos[i] = pos - _rot(quat) @ GRIP_OFFSET
+            physics.data.mocap_quat[i] = quat
+            grippers.append(grip)
+        g = [unnormalize_puppet_gripper_position(x) for x in grippers]
+        physics.set_control(np.array([g[0], -g[0], g[1], -g[1]]))
+        physics.step(n_substeps)
+        qpos = physics.data.qpos
+        actions[t] = np.concatenate([qpos[0:6], [grippers[0]], qpos[8:14], [grippers[1]]])
+    return actions
+
+
+def replay(task: str, object_pose, actions, sim=None, on_frame=None) -> tuple[list[int], bool]:
+    """Replay joint actions in the joint task; returns per-step rewards and whether the episode succeeded.
+
+    Success is gym-aloha's (reward 4 reached); for cube transfer the cube must also be held by the left
+    gripper alone and off the table at the end, since gym-aloha's check passes on a brief touch.
+    on_frame(t, sim) is called before each step t (the observation of frame t).
+    """
+    from lerobot_orpa.sim.aloha_sim import AlohaSim
+
+    sim = AlohaSim(task) if sim is None else sim
+    sim.reset(object_pose)
+    rewards = []
+    for t, action in enumerate(actions):
+        if on_frame is not None:
+            on_frame(t, sim)
+        sim.step(action)
+        rewards.append(sim.reward())
+    success = max(rewards) == 4
+    if task == TRANSFER_CUBE:
+        success = success and sim.cube_held_by_left()
+    return rewards, success
