@@ -1,0 +1,163 @@
+"""Forward and inverse kinematics of the two ViperX arms of gym-aloha, with mink.
+
+The model is gym-aloha's own bimanual MJCF with the objects, actuators and finger slides stripped, so the
+arm geometry cannot drift from the simulator's. A site on each gripper_link marks the grip point (between
+the finger pads); IK moves one arm's six joints and leaves the other arm and both grippers untouched.
+"""
+
+from __future__ import annotations
+
+import mink
+import mujoco
+import numpy as np
+from gym_aloha.constants import ASSETS_DIR
+
+from lerobot_orpa.kinematics.errors import KinematicsError
+from lerobot_orpa.kinematics.layout import ARM_JOINTS, ARMS, check_arm, check_vector
+
+# Grip point in each gripper_link frame (orientation: gripper_link's): on the gripper axis between the
+# finger pads, the same point as lerobot_orpa.sim's gripper_pose (tests/test_kinematics.py checks they agree).
+GRIP_POINT = (0.0935, 0.0, 0.0)
+MAX_STEP = 0.2  # rad per solver iteration
+MJCF = ASSETS_DIR / "bimanual_viperx_transfer_cube.xml"
+
+
+def _arm_model() -> mujoco.MjModel:
+    spec = mujoco.MjSpec.from_file(str(MJCF))
+    for element in [*spec.actuators, *spec.keys, spec.body("box")]:
+        spec.delete(element)
+    for arm in ARMS:
+        for finger in ("left_finger", "right_finger"):
+            spec.delete(spec.joint(f"vx300s_{arm}/{finger}"))
+        spec.body(f"vx300s_{arm}/gripper_link").add_site(name=f"{arm}_grip", pos=list(GRIP_POINT))
+    return spec.compile()
+
+
+def rotation_from_rpy(droll: float, dpitch: float, dyaw: float) -> mink.SO3:
+    """World-frame rotation Rz(dyaw) Ry(dpitch) Rx(droll), the convention of feedback vectors."""
+    return mink.SO3.from_rpy_radians(droll, dpitch, dyaw)
+
+
+class AlohaKinematics:
+    """FK/IK of the grip points in gym-aloha's world frame, on 14-d gym-aloha vectors."""
+
+    def __init__(self, pos_tolerance: float = 1e-4, rot_tolerance: float = 1e-3, max_iters: int = 100):
+        self.model = _arm_model()
+        self.pos_tolerance = pos_tolerance
+        self.rot_tolerance = rot_tolerance
+        self.max_iters = max_iters
+        self._config = mink.Configuration(self.model)
+        self._limits = [mink.ConfigurationLimit(self.model)]
+        # (arm, orientation given?) -> task; without an orientation target only the position is solved.
+        self._tasks = {
+            (arm, full): mink.FrameTask(
+                f"{arm}_grip", "site", position_cost=1.0, orientation_cost=0.5 if full else 0.0, lm_damping=1e-3
+            )
+            for arm in ARMS
+            for full in (True, False)
+        }
+        self._site = {arm: self.model.site(f"{arm}_grip").id for arm in ARMS}
+        self.lower = self.model.jnt_range[:, 0].copy()
+        self.upper = self.model.jnt_range[:, 1].copy()
+
+    # The model's qpos is the 12 arm joints, left then right (no grippers).
+    @staticmethod
+    def _model_q(vec: np.ndarray) -> np.ndarray:
+        return np.concatenate([vec[ARM_JOINTS["left"]], vec[ARM_JOINTS["right"]]])
+
+    @staticmethod
+    def _model_slice(arm: str) -> slice:
+        return slice(0, 6) if arm == "left" else slice(6, 12)
+
+    def joint_limits(self, arm: str) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) of that arm's six joints, radians."""
+        s = self._model_slice(check_arm(arm))
+        return self.lower[s].copy(), self.upper[s].copy()
+
+    def _pose(self, arm: str) -> tuple[np.ndarray, np.ndarray]:
+        data = self._config.data
+        site = self._site[arm]
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, data.site_xmat[site])
+        return data.site_xpos[site].copy(), quat
+
+    def fk(self, qpos14, arm: str) -> tuple[np.ndarray, np.ndarray]:
+        """(position (3,), quaternion wxyz (4,)) of that arm's grip point in the world frame."""
+        vec = check_vector(qpos14)
+        self._config.update(self._model_q(vec))
+        return self._pose(check_arm(arm))
+
+    def ik(self, qpos14, arm: str, target_pos, target_quat=None, initial=None) -> np.ndarray:
+        """qpos14 with that arm's joints moved so its grip point reaches the target.
+
+        target_quat None solves the position only (the orientation is free). `initial` (14-d) seeds the
+        solver (e.g. the previous frame's solution). Joint limits hold; the other arm and the grippers are copied.
+        """
+        vec = check_vector(qpos14)
+        check_arm(arm)
+        target_pos = np.asarray(target_pos, dtype=np.float64)
+        if target_pos.shape != (3,) or not np.isfinite(target_pos).all():
+            raise KinematicsError(f"target_pos {target_pos.tolist()} must be 3 finite numbers (metres, world frame)")
+        full = target_quat is not None
+        if full:
+            target_quat = np.asarray(target_quat, dtype=np.float64)
+            if target_quat.shape != (4,) or not np.isfinite(target_quat).all() or np.linalg.norm(target_quat) < 1e-9:
+                raise KinematicsError(f"target_quat {target_quat.tolist()} must be a non-zero wxyz quaternion")
+            rotation = mink.SO3(target_quat / np.linalg.norm(target_quat))
+        else:
+            rotation = mink.SO3.identity()
+        target = mink.SE3.from_rotation_and_translation(rotation, target_pos)
+        start = vec if initial is None else check_vector(initial, "initial")
+        q = np.clip(self._model_q(start), self.lower, self.upper)
+        solved = self._solve(q, arm, target, full)
+        out = vec.copy()
+        out[ARM_JOINTS[arm]] = solved[self._model_slice(arm)]
+        return out
+
+    def _solve(self, q: np.ndarray, arm: str, target: mink.SE3, full: bool) -> np.ndarray:
+        task = self._tasks[arm, full]
+        task.set_target(target)
+        config = self._config
+        config.update(q)
+        pos_err = rot_err = np.inf
+        for _ in range(self.max_iters):
+            pos, quat = self._pose(arm)
+            pos_err = float(np.linalg.norm(pos - target.translation()))
+            rot_err = float(np.linalg.norm((target.rotation().inverse() @ mink.SO3(quat)).log())) if full else 0.0
+            if pos_err < self.pos_tolerance and rot_err < self.rot_tolerance:
+                return config.q.copy()
+            v = mink.solve_ik(config, [task], dt=1.0, solver="daqp", damping=1e-9, limits=self._limits)
+            # Cap the Gauss-Newton step: far targets otherwise make it jump across the workspace and stall at a
+            # limit. A shortened step of a feasible step stays within the (box) joint limits.
+            config.integrate_inplace(v * min(1.0, MAX_STEP / max(np.abs(v).max(), 1e-12)), 1.0)
+        raise KinematicsError(
+            f"{arm} grip point cannot reach position {np.round(target.translation(), 4).tolist()} "
+            f"(ends {pos_err * 1000:.1f} mm and {rot_err:.3f} rad away within the joint limits); "
+            "use a smaller offset or a target inside the arm's workspace"
+        )
+
+    def offset_joints(self, qpos14, arm: str, offset6, initial=None) -> np.ndarray:
+        """qpos14 whose grip point is FK(qpos14) moved by offset6 (dx, dy, dz, droll, dpitch, dyaw).
+
+        The translation is in the world frame; the rotation is about the world axes, through the grip point.
+        """
+        offset = np.asarray(offset6, dtype=np.float64)
+        if offset.shape != (6,) or not np.isfinite(offset).all():
+            raise KinematicsError(
+                f"offset {offset.tolist()} must be 6 finite numbers (dx, dy, dz m; droll, dpitch, dyaw rad)"
+            )
+        pos, quat = self.fk(qpos14, arm)
+        rot = rotation_from_rpy(*offset[3:]) @ mink.SO3(quat)
+        return self.ik(qpos14, arm, pos + offset[:3], rot.wxyz, initial=initial)
+
+    def offset_trajectory(self, actions, arm: str, offset6, start: int = 0) -> np.ndarray:
+        """(T, 14) actions with offset_joints applied from frame `start` on, each IK seeded by the last."""
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.ndim != 2 or actions.shape[1] != 14:
+            raise KinematicsError(f"actions have shape {actions.shape}; give (T, 14) gym-aloha actions")
+        out = actions.copy()
+        previous = None
+        for t in range(max(start, 0), len(actions)):
+            out[t] = self.offset_joints(actions[t], arm, offset6, initial=previous)
+            previous = out[t]
+        return out

@@ -1,0 +1,130 @@
+"""AlohaKinematics: FK/IK round trips over the task workspace, joint limits, agreement with the sim."""
+
+import itertools
+
+import mink
+import numpy as np
+import pytest
+from gym_aloha.constants import START_ARM_POSE
+
+from lerobot_orpa.kinematics import (
+    AlohaKinematics,
+    KinematicsError,
+    from_mjcf_qpos,
+    to_mjcf_qpos,
+)
+
+HOME = np.array([*START_ARM_POSE[:6], 1.0, *START_ARM_POSE[8:14], 1.0])
+SIDE = {"left": -1.0, "right": 1.0}
+
+
+@pytest.fixture(scope="module")
+def kin():
+    return AlohaKinematics()
+
+
+def workspace_grid(arm):
+    """Targets over the table area each arm works in: its own side to past the centre, table to meet height."""
+    xs = [0.25, 0.1, -0.05]  # distance from the centre line toward the arm's own side
+    return [np.array([SIDE[arm] * x, y, z]) for x, y, z in itertools.product(xs, [0.35, 0.5, 0.65], [0.05, 0.2, 0.35])]
+
+
+def down_quat(arm):
+    """A grasp orientation: the gripper pitched 0.6 rad down, pointing toward the centre."""
+    return mink.SO3.from_rpy_radians(0.0, 0.6, 0.0 if arm == "left" else np.pi).wxyz
+
+
+def quat_angle(q1, q2):
+    return 2 * np.arccos(min(1.0, abs(float(np.dot(q1, q2)))))
+
+
+@pytest.mark.parametrize("arm", ["left", "right"])
+@pytest.mark.parametrize("oriented", [False, True])
+def test_fk_of_ik_reaches_grid_within_1mm(kin, arm, oriented):
+    lower, upper = kin.joint_limits(arm)
+    other = "right" if arm == "left" else "left"
+    other_pose = kin.fk(HOME, other)
+    for target in workspace_grid(arm):
+        quat = down_quat(arm) if oriented else None
+        q = kin.ik(HOME, arm, target, quat)
+        pos, got_quat = kin.fk(q, arm)
+        assert np.linalg.norm(pos - target) < 1e-3, (arm, target, pos)
+        if oriented:
+            assert quat_angle(got_quat, quat) < 1e-2
+        joints = q[0:6] if arm == "left" else q[7:13]
+        assert np.all(joints >= lower - 1e-9) and np.all(joints <= upper + 1e-9)
+        # the other arm and both grippers are untouched
+        keep = [6, 13, *(range(7, 13) if arm == "left" else range(0, 6))]
+        np.testing.assert_array_equal(q[keep], HOME[keep])
+        np.testing.assert_allclose(kin.fk(q, other)[0], other_pose[0])
+
+
+@pytest.mark.parametrize("arm", ["left", "right"])
+def test_offset_joints_moves_grip_point_by_offset(kin, arm):
+    q0 = kin.ik(HOME, arm, [SIDE[arm] * 0.1, 0.5, 0.1], down_quat(arm))
+    p0, quat0 = kin.fk(q0, arm)
+    for offset in ([0.03, 0, 0, 0, 0, 0], [0, -0.04, 0.02, 0, 0, 0], [0, 0, 0, 0, 0, 0.2], [0, 0, 0, 0, -0.15, 0]):
+        offset = np.array(offset)
+        q = kin.offset_joints(q0, arm, offset)
+        p, quat = kin.fk(q, arm)
+        np.testing.assert_allclose(p - p0, offset[:3], atol=1e-3)
+        expected = (mink.SO3.from_rpy_radians(*offset[3:]) @ mink.SO3(quat0)).wxyz
+        assert quat_angle(quat, expected) < 1e-2
+
+
+def test_joint_limits_hold_when_target_needs_them(kin):
+    """A target straight above the shoulder needs the shoulder past its limit: IK refuses, never exceeds."""
+    with pytest.raises(KinematicsError, match="cannot reach"):
+        kin.ik(HOME, "left", [-0.469, 0.5, 0.9])
+    lower, upper = kin.joint_limits("left")
+    q = kin.offset_joints(HOME, "left", [0.0, 0.0, 0.05, 0, 0, 0])
+    assert np.all(q[:6] >= lower) and np.all(q[:6] <= upper)
+
+
+def test_offset_trajectory_applies_from_start(kin):
+    traj = np.stack([HOME + np.r_[np.full(6, 0.01 * t), 0, np.zeros(7)] for t in range(5)])
+    out = kin.offset_trajectory(traj, "left", [-0.02, 0, 0, 0, 0, 0], start=2)
+    np.testing.assert_array_equal(out[:2], traj[:2])
+    for t in range(2, 5):
+        np.testing.assert_allclose(kin.fk(out[t], "left")[0] - kin.fk(traj[t], "left")[0], [-0.02, 0, 0], atol=1e-3)
+
+
+def test_mjcf_layout_round_trip():
+    q16 = to_mjcf_qpos(HOME)
+    assert q16.shape == (16,)
+    assert q16[6] == pytest.approx(-q16[7]) and q16[6] == pytest.approx(0.058)  # gripper 1.0 = fully open
+    np.testing.assert_allclose(from_mjcf_qpos(q16), HOME)
+
+
+@pytest.mark.parametrize(
+    ("call", "match"),
+    [
+        (lambda k: k.fk(np.zeros(13), "left"), "shape"),
+        (lambda k: k.fk(HOME, "middle"), "unknown arm"),
+        (lambda k: k.ik(HOME, "left", [0.0, 0.5]), "target_pos"),
+        (lambda k: k.ik(HOME, "left", [0.0, 0.5, 0.2], [0, 0, 0, 0]), "target_quat"),
+        (lambda k: k.offset_joints(HOME, "left", [0.01, 0, 0]), "offset"),
+        (lambda k: k.offset_joints(HOME, "left", [2.0, 0, 0, 0, 0, 0]), "cannot reach"),
+        (lambda k: k.fk(np.full(14, np.nan), "left"), "non-finite"),
+    ],
+)
+def test_bad_input_names_the_value(kin, call, match):
+    with pytest.raises(KinematicsError, match=match):
+        call(kin)
+
+
+def test_agrees_with_sim_gripper_pose(kin):
+    from lerobot_orpa.sim import AlohaSim, sample_object_pose
+
+    rng = np.random.default_rng(0)
+    sim = AlohaSim("AlohaTransferCube-v0")
+    sim.reset(sample_object_pose("AlohaTransferCube-v0", rng))
+    for _ in range(3):
+        action = HOME + np.r_[rng.uniform(-0.3, 0.3, 6), 0, rng.uniform(-0.3, 0.3, 6), 0]
+        for _ in range(25):
+            sim.step(action)
+        for arm in ("left", "right"):
+            pos, quat = kin.fk(sim.qpos(), arm)
+            sim_pos, sim_quat = sim.gripper_pose(arm)
+            np.testing.assert_allclose(pos, sim_pos, atol=1e-4)
+            assert quat_angle(quat, sim_quat) < 1e-3
