@@ -1,0 +1,52 @@
+"""Operator feedback devices: what the person says about the robot's error, as lerobot_orpa.feedback.Feedback."""
+
+from .configs import (
+    FeedbackDeviceConfig,
+    KeyboardFeedbackDeviceConfig,
+    NoFeedbackDeviceConfig,
+    ScriptedFeedbackDeviceConfig,
+    SocketFeedbackDeviceConfig,
+)
+from .device import FeedbackDevice, FeedbackDeviceError, NoFeedbackDevice
+from .events import FeedbackEvent, parse_events
+from .keymap import ARM_KEYS, CLEAR_KEYS, HELP, KEYMAP, RECORDING_KEYS, KeyFeedback, MagnitudeSteps
+
+
+def make_feedback_device(cfg: FeedbackDeviceConfig, events: dict | None = None) -> FeedbackDevice:
+    """The device `cfg` names; `events` are lerobot's recording-control flags its keys may set."""
+    steps = MagnitudeSteps(cfg.translation_step, cfg.rotation_step, cfg.max_steps, cfg.shift_steps)
+    if isinstance(cfg, KeyboardFeedbackDeviceConfig):
+        from .keyboard import KeyboardFeedbackDevice
+
+        return KeyboardFeedbackDevice(steps, events)
+    if isinstance(cfg, ScriptedFeedbackDeviceConfig):
+        from .scripted import ScriptedFeedbackDevice
+
+        return ScriptedFeedbackDevice(path=cfg.path, steps=steps, recording_events=events)
+    if isinstance(cfg, SocketFeedbackDeviceConfig):
+        from .socket_device import SocketFeedbackDevice
+
+        return SocketFeedbackDevice(cfg.host, cfg.port, steps=steps, events=events)
+    return NoFeedbackDevice(steps, events)
+
+
+__all__ = [
+    "ARM_KEYS",
+    "CLEAR_KEYS",
+    "HELP",
+    "KEYMAP",
+    "RECORDING_KEYS",
+    "FeedbackDevice",
+    "FeedbackDeviceConfig",
+    "FeedbackDeviceError",
+    "FeedbackEvent",
+    "KeyFeedback",
+    "KeyboardFeedbackDeviceConfig",
+    "MagnitudeSteps",
+    "NoFeedbackDevice",
+    "NoFeedbackDeviceConfig",
+    "ScriptedFeedbackDeviceConfig",
+    "SocketFeedbackDeviceConfig",
+    "make_feedback_device",
+    "parse_events",
+]

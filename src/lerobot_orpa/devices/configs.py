@@ -1,0 +1,59 @@
+"""`--feedback.*`: which operator-feedback device a session reads (draccus choice, lerobot style)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import draccus
+
+
+@dataclass
+class FeedbackDeviceConfig(draccus.ChoiceRegistry):
+    """translation_step / rotation_step: the error one key press means (m / rad); a repeat adds one step,
+    Shift adds shift_steps, up to max_steps."""
+
+    translation_step: float = 0.01
+    rotation_step: float = 0.05
+    max_steps: int = 10
+    shift_steps: int = 5
+
+    @property
+    def type(self) -> str:
+        return self.get_choice_name(self.__class__)
+
+
+@FeedbackDeviceConfig.register_subclass("none")
+@dataclass
+class NoFeedbackDeviceConfig(FeedbackDeviceConfig):
+    """No operator: every frame says `none`."""
+
+
+@FeedbackDeviceConfig.register_subclass("keyboard")
+@dataclass
+class KeyboardFeedbackDeviceConfig(FeedbackDeviceConfig):
+    """Keys from this terminal (raw TTY, works over SSH) or, with a display, a global key listener."""
+
+
+@FeedbackDeviceConfig.register_subclass("scripted")
+@dataclass
+class ScriptedFeedbackDeviceConfig(FeedbackDeviceConfig):
+    """Events from a JSON-lines file (or a JSON list; `-` reads them from stdin), by step or time."""
+
+    path: str = ""
+
+    def __post_init__(self):
+        if not self.path:
+            raise ValueError("--feedback.path is empty; give the events file (JSON lines) or - for stdin")
+
+
+@FeedbackDeviceConfig.register_subclass("socket")
+@dataclass
+class SocketFeedbackDeviceConfig(FeedbackDeviceConfig):
+    """JSON-lines events from other front ends over a local TCP socket, applied as they arrive."""
+
+    host: str = "127.0.0.1"
+    port: int = 5557
+
+    def __post_init__(self):
+        if not 0 <= self.port < 65536:
+            raise ValueError(f"--feedback.port={self.port}; use a TCP port in 0..65535 (0 = any free port)")

@@ -1,0 +1,100 @@
+"""FeedbackDevice: where operator feedback comes from during a session (keyboard, script, socket).
+
+Not lerobot's `Teleoperator.send_feedback` (robot -> teleop haptics): this is what the person says about
+the robot's error, as lerobot_orpa.feedback.Feedback. The feedback holds until replaced or cleared and is
+read once per control step with poll(step). A device that breaks never stops the robot: poll logs the
+failure once and answers `none` from then on, so the policy falls back to plain ACT.
+"""
+
+from __future__ import annotations
+
+import abc
+import logging
+import threading
+import time
+
+from lerobot.utils.keyboard_input import apply_recording_control
+
+from lerobot_orpa.feedback import NO_FEEDBACK, Feedback
+
+from .keymap import RECORDING_KEYS, KeyFeedback, MagnitudeSteps
+
+logger = logging.getLogger(__name__)
+
+
+class FeedbackDeviceError(RuntimeError):
+    """The feedback device stopped working (lost terminal, dead socket, ...)."""
+
+
+class FeedbackDevice(abc.ABC):
+    """events: lerobot's recording-control flags (exit_early / rerecord_episode / stop_recording) that the
+    recording keys set, shared with lerobot's record loop; None to ignore those keys."""
+
+    def __init__(self, steps: MagnitudeSteps | None = None, events: dict | None = None):
+        self.keys = KeyFeedback(steps)
+        self.events = events
+        self.failed = False
+        self.episode = 0
+        self.changed_at: float | None = None  # perf_counter of the last change, for latency
+        self._current: Feedback = NO_FEEDBACK
+        self._lock = threading.Lock()
+
+    def connect(self) -> None:  # noqa: B027
+        """Open the source; default: nothing to open."""
+
+    def disconnect(self) -> None:  # noqa: B027
+        """Close the source; default: nothing to close."""
+
+    def start_episode(self, episode: int) -> None:
+        """Episode `episode` of the session begins (again, after a re-record): nobody has said anything yet."""
+        self.episode = episode
+        with self._lock:
+            self.keys.reset()
+            self._set(NO_FEEDBACK)
+
+    def press(self, key: str) -> None:
+        """One key from any front end: lerobot's recording controls, else the feedback keymap."""
+        if key.lower() in RECORDING_KEYS:
+            if self.events is not None:
+                apply_recording_control(RECORDING_KEYS[key.lower()], self.events)
+            return
+        with self._lock:
+            if self.keys.press(key):
+                self._set(self.keys.feedback)
+            else:
+                logger.debug("operator feedback: key %r is not mapped", key)
+
+    def give(self, feedback: Feedback) -> None:
+        """Feedback stated directly (scripted or socket events with a token)."""
+        with self._lock:
+            self.keys.reset()
+            self.keys.token, self.keys.arm = feedback.token, feedback.arm
+            self._set(feedback)
+
+    def _set(self, feedback: Feedback) -> None:
+        self._current = feedback
+        self.changed_at = time.perf_counter()
+        logger.info(
+            "operator feedback: %s vector=%s arm=%d", feedback.token, feedback.vector.round(3).tolist(), feedback.arm
+        )
+
+    def _update(self, step: int) -> None:  # noqa: B027
+        """Bring in what arrived by control step `step` of the episode; raise FeedbackDeviceError if broken."""
+
+    def poll(self, step: int) -> Feedback:
+        """The feedback in force at control step `step` of the current episode (never raises)."""
+        if self.failed:
+            return NO_FEEDBACK
+        try:
+            self._update(step)
+        except Exception as e:  # a broken device must not stop the robot
+            self.failed = True
+            logger.error("operator feedback device failed (%s: %s); continuing with no feedback (plain ACT)",
+                         type(e).__name__, e)
+            return NO_FEEDBACK
+        with self._lock:
+            return self._current
+
+
+class NoFeedbackDevice(FeedbackDevice):
+    """No operator at all."""
