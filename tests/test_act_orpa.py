@@ -1,0 +1,286 @@
+"""act_orpa on real lerobot: construction, inference semantics, processors, errors, save/load."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from lerobot.configs.types import FeatureType, PolicyFeature
+from lerobot.policies.act.modeling_act import ACTPolicy
+from lerobot.policies.factory import make_pre_post_processors
+
+from factories import ENV_DIM, STATE_DIM, make_tiny_act
+from lerobot_orpa.feedback import (
+    FEEDBACK_ARM,
+    FEEDBACK_TOKEN,
+    FEEDBACK_VECTOR,
+    TOKEN_ID,
+    Feedback,
+    FeedbackError,
+)
+from lerobot_orpa.policies.act_orpa.configuration_act_orpa import ActOrpaConfig
+from lerobot_orpa.policies.act_orpa.modeling_act_orpa import ActOrpaPolicy
+from lerobot_orpa.policies.act_orpa.processor_act_orpa import make_act_orpa_pre_post_processors
+from lerobot_orpa.policies.frozen_base import BasePolicyError, act_config_from_dict
+
+
+def orpa_config(base, **kw) -> ActOrpaConfig:
+    cfg = ActOrpaConfig(base_policy_path=str(base), device="cpu", **kw)
+    base_cfg = act_config_from_dict(cfg.base_config)
+    cfg.input_features = dict(base_cfg.input_features)
+    cfg.output_features = dict(base_cfg.output_features)
+    return cfg
+
+
+def randomize_head(policy: ActOrpaPolicy, scale: float = 1.0) -> None:
+    """An untrained updater outputs zero; give it a non-zero head so residuals are visible."""
+    gen = torch.Generator().manual_seed(1)
+    with torch.no_grad():
+        policy.updater.head.weight.copy_(torch.randn(policy.updater.head.weight.shape, generator=gen) * scale)
+        policy.updater.head.bias.copy_(torch.randn(policy.updater.head.bias.shape, generator=gen) * scale)
+
+
+def observations(n: int, seed: int = 0, image_shape=None) -> list[dict]:
+    gen = torch.Generator().manual_seed(seed)
+    obs = []
+    for _ in range(n):
+        o = {
+            "observation.state": torch.randn(STATE_DIM, generator=gen),
+            "observation.environment_state": torch.randn(ENV_DIM, generator=gen) * 0.1,
+        }
+        if image_shape:
+            o["observation.images.top"] = torch.rand(image_shape, generator=gen)
+        obs.append(o)
+    return obs
+
+
+def with_feedback(obs: dict, fb: Feedback) -> dict:
+    return {**obs, **{k: torch.from_numpy(v) for k, v in fb.as_frame().items()}}
+
+
+@pytest.fixture(scope="module")
+def base(tmp_path_factory):
+    return make_tiny_act(tmp_path_factory.mktemp("act") / "act")
+
+
+@pytest.fixture
+def orpa(base):
+    cfg = orpa_config(base, residual_clamp=[0.05])
+    policy = ActOrpaPolicy(cfg)
+    randomize_head(policy)
+    pre, post = make_act_orpa_pre_post_processors(cfg)
+    return policy, pre, post
+
+
+def run_episode(policy, pre, post, frames):
+    policy.reset()
+    return [post(policy.select_action(pre(f))) for f in frames]
+
+
+def test_no_feedback_is_bit_identical_to_the_base_over_an_episode(base, orpa):
+    policy, pre, post = orpa
+    act = ACTPolicy.from_pretrained(base)
+    act_pre, act_post = make_pre_post_processors(act.config, pretrained_path=str(base))
+    frames = observations(23)
+    expected = run_episode(act, act_pre, act_post, frames)
+    absent = run_episode(policy, pre, post, frames)
+    silent = run_episode(policy, pre, post, [with_feedback(f, Feedback()) for f in frames])
+    for e, a, s in zip(expected, absent, silent, strict=True):
+        assert torch.equal(e, a)
+        assert torch.equal(e, s)
+
+
+def test_feedback_mid_chunk_corrects_the_very_next_action_without_rerunning_the_base(base, orpa):
+    policy, pre, post = orpa
+    calls = []
+    policy.base.model.register_forward_hook(lambda *a: calls.append(1))
+    frames = observations(5)
+    policy.reset()
+    plain = [policy.select_action(pre(f)) for f in frames[:2]]
+    base_chunk = policy._chunk.clone()
+    assert len(calls) == 1
+    fb = Feedback.directional("too_left", 0.02, arm="left")
+    corrected = policy.select_action(pre(with_feedback(frames[2], fb)))
+    assert len(calls) == 1, "the base must not be re-run for a feedback change"
+    assert torch.equal(plain[1], base_chunk[:, 1])
+    assert not torch.equal(corrected, base_chunk[:, 2])
+    # Cleared again: back to the base's own action for the rest of the chunk.
+    cleared = policy.select_action(pre(with_feedback(frames[3], Feedback())))
+    assert torch.equal(cleared, base_chunk[:, 3])
+
+
+def test_base_stays_frozen_and_in_eval_mode_under_train(orpa):
+    policy, _, _ = orpa
+    policy.train()
+    assert policy.training and not policy.base.training
+    assert all(not m.training for m in policy.base.modules())
+    assert all(not p.requires_grad for p in policy.base.parameters())
+    optim_ids = {id(p) for p in policy.get_optim_params()}
+    assert optim_ids.isdisjoint({id(p) for p in policy.base.parameters()})
+    assert optim_ids == {id(p) for n, p in policy.named_parameters() if not n.startswith("base.")}
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    token=st.integers(1, 11),
+    arm=st.integers(0, 2),
+    vector=st.lists(st.floats(-5, 5), min_size=6, max_size=6),
+    head_scale=st.floats(0.1, 50),
+    seed=st.integers(0, 1000),
+)
+def test_residual_clamp_holds_for_any_input(base, token, arm, vector, head_scale, seed):
+    clamp = [0.01 * (i + 1) for i in range(STATE_DIM)]
+    cfg = orpa_config(base, residual_clamp=clamp, feedback_mode="both")
+    policy = ActOrpaPolicy(cfg)
+    randomize_head(policy, head_scale)
+    pre, post = make_act_orpa_pre_post_processors(cfg)
+    obs = observations(1, seed)[0]
+    policy.reset()
+    plain = post(policy.select_action(pre(obs)))
+    policy.reset()
+    fb = {FEEDBACK_TOKEN: torch.tensor([token]), FEEDBACK_VECTOR: torch.tensor(vector), FEEDBACK_ARM: torch.tensor([arm])}
+    corrected = post(policy.select_action(pre({**obs, **fb})))
+    assert ((corrected - plain).abs() <= torch.tensor(clamp) * (1 + 1e-5) + 1e-6).all()
+
+
+def test_processors_pass_feedback_through_unnormalized_and_batched(orpa):
+    _, pre, _ = orpa
+    obs = observations(1)[0]
+    fb = Feedback.directional("too_high", 0.03, arm="right")
+    out = pre(with_feedback(obs, fb))
+    assert out[FEEDBACK_TOKEN].dtype == torch.long and out[FEEDBACK_TOKEN].tolist() == [[TOKEN_ID["too_high"]]]
+    assert torch.equal(out[FEEDBACK_VECTOR], torch.from_numpy(fb.vector)[None])
+    assert out[FEEDBACK_ARM].tolist() == [[2]]
+    # lerobot-eval hands env observations over as float
+    floats = pre({**obs, FEEDBACK_TOKEN: torch.tensor([[4.0]]), FEEDBACK_ARM: torch.tensor([[1.0]])})
+    assert floats[FEEDBACK_TOKEN].dtype == torch.long and floats[FEEDBACK_TOKEN].item() == 4
+    # ... and the base's inputs are normalized with the base's statistics, not left raw
+    assert not torch.equal(out["observation.state"], obs["observation.state"][None])
+
+
+def test_batched_inference_corrects_only_the_samples_with_feedback(orpa):
+    policy, pre, _ = orpa
+    frames = observations(2)
+    batch = {k: torch.stack([f[k] for f in frames]) for k in frames[0]}
+    batch[FEEDBACK_TOKEN] = torch.tensor([[0], [TOKEN_ID["too_far"]]])
+    batch[FEEDBACK_ARM] = torch.tensor([[0], [1]])
+    policy.reset()
+    chunk = policy.predict_action_chunk(pre(batch))
+    base_chunk, _ = policy._base_chunk(pre(batch))
+    assert torch.equal(chunk[0], base_chunk[0])
+    assert not torch.equal(chunk[1], base_chunk[1])
+
+
+def test_save_load_gives_the_same_actions_without_the_base_folder(tmp_path, orpa, base):
+    import shutil
+
+    policy, pre, post = orpa
+    out = tmp_path / "orpa"
+    policy.save_pretrained(out)
+    pre.save_pretrained(out)
+    post.save_pretrained(out)
+    moved = tmp_path / "gone"
+    shutil.copytree(base, moved)
+    cfg = json.loads((out / "config.json").read_text())
+    cfg["base_policy_path"] = str(moved)
+    (out / "config.json").write_text(json.dumps(cfg))
+    shutil.rmtree(moved)
+    loaded = ActOrpaPolicy.from_pretrained(out)
+    lpre, lpost = make_pre_post_processors(loaded.config, pretrained_path=str(out))
+    fb = Feedback.directional("too_close", 0.02, arm="left")
+    frames = [with_feedback(f, fb) for f in observations(8)]
+    for a, b in zip(run_episode(policy, pre, post, frames), run_episode(loaded, lpre, lpost, frames), strict=True):
+        assert torch.equal(a, b)
+
+
+# --- errors a user can act on -------------------------------------------------------------------------
+
+
+def test_missing_base_policy_path_names_the_flag():
+    with pytest.raises(ValueError, match="policy.base_policy_path"):
+        ActOrpaConfig(device="cpu")
+
+
+def test_a_base_that_is_not_act_is_refused(tmp_path):
+    from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
+
+    DiffusionConfig(device="cpu")._save_pretrained(tmp_path)
+    with pytest.raises(BasePolicyError, match="not an ACT"):
+        ActOrpaConfig(base_policy_path=str(tmp_path), device="cpu")
+
+
+def test_a_folder_without_a_checkpoint_is_refused(tmp_path):
+    with pytest.raises(BasePolicyError, match="base_policy_path"):
+        ActOrpaConfig(base_policy_path=str(tmp_path / "nothing"), device="cpu")
+
+
+@pytest.mark.parametrize("key", ["action", "observation.state"])
+def test_dataset_dimensions_that_differ_from_the_base_are_refused(base, key):
+    cfg = orpa_config(base)
+    features = {**cfg.input_features, **cfg.output_features}
+    features[key] = PolicyFeature(features[key].type, (7,))
+    cfg.input_features = {k: v for k, v in features.items() if v.type is not FeatureType.ACTION}
+    cfg.output_features = {k: v for k, v in features.items() if v.type is FeatureType.ACTION}
+    with pytest.raises(ValueError, match=f"'{key}' has shape \\(7,\\).*\\(14,\\)"):
+        ActOrpaPolicy(cfg)
+
+
+@pytest.mark.parametrize(
+    ("fb", "match"),
+    [
+        ({FEEDBACK_TOKEN: torch.tensor([[12]])}, "observation.feedback.token.*outside 0..11"),
+        ({FEEDBACK_TOKEN: torch.tensor([[-1]])}, "observation.feedback.token.*outside"),
+        ({FEEDBACK_TOKEN: torch.tensor([[2.5]])}, "observation.feedback.token.*not an integer"),
+        ({FEEDBACK_TOKEN: torch.tensor([[2]]), FEEDBACK_ARM: torch.tensor([[3]])}, "observation.feedback.arm"),
+        (
+            {FEEDBACK_TOKEN: torch.tensor([[2]]), FEEDBACK_VECTOR: torch.tensor([[float("nan")] + [0.0] * 5])},
+            "observation.feedback.vector holds NaN or inf",
+        ),
+        (
+            {FEEDBACK_TOKEN: torch.tensor([[2]]), FEEDBACK_VECTOR: torch.tensor([[float("inf")] * 6])},
+            "NaN or inf",
+        ),
+        ({FEEDBACK_TOKEN: torch.tensor([[2]]), FEEDBACK_VECTOR: torch.zeros(1, 3)}, "shape \\(1, 3\\); give \\(1, 6\\)"),
+    ],
+)
+def test_bad_feedback_is_a_clear_error(orpa, fb, match):
+    policy, pre, _ = orpa
+    policy.reset()
+    with pytest.raises(FeedbackError, match=match):
+        policy.select_action(pre({**observations(1)[0], **fb}))
+
+
+def test_unknown_words_and_bad_vectors_are_refused_at_the_source():
+    with pytest.raises(FeedbackError, match="unknown feedback token 'too_north'"):
+        Feedback(token="too_north")
+    with pytest.raises(FeedbackError, match="not finite"):
+        Feedback(token="too_left", vector=np.array([np.nan, 0, 0, 0, 0, 0]))
+    with pytest.raises(FeedbackError, match="give 6"):
+        Feedback(token="too_left", vector=np.zeros(3))
+
+
+def test_config_rejects_an_impossible_head_count(base):
+    with pytest.raises(ValueError, match="n_heads=6 does not divide policy.updater_dim=128"):
+        ActOrpaConfig(base_policy_path=str(base), n_heads=6, device="cpu")
+
+
+def test_vision_tier_reuses_the_base_backbone(tmp_path):
+    base = make_tiny_act(tmp_path / "act_vision", image_shape=(3, 32, 32), env_dim=0)
+    cfg = orpa_config(base)
+    policy = ActOrpaPolicy(cfg)
+    randomize_head(policy)
+    resnets = [n for n, m in policy.named_modules() if type(m).__name__ == "ResNet" or n.endswith("backbone")]
+    assert all(n.startswith("base.") for n in resnets)
+    pre, post = make_act_orpa_pre_post_processors(cfg)
+    obs = observations(1, image_shape=(3, 32, 32))[0]
+    del obs["observation.environment_state"]
+    policy.reset()
+    plain = policy.select_action(pre(obs))
+    policy.reset()
+    corrected = policy.select_action(pre(with_feedback(obs, Feedback.directional("too_low", 0.02))))
+    assert not torch.equal(plain, corrected)
+    assert len(policy._context["image_features"]) == 1
