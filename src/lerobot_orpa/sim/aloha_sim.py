@@ -21,9 +21,9 @@ from lerobot_orpa.sim.tasks import (
 
 ARMS = ("left", "right")
 RENDER_QUALITIES = ("fast", "faithful")
-# The grip point (between the finger pads) in the gripper_link frame, measured from the finger geoms'
-# centroids at the start pose. gripper_pose() and the scripted planner both use it.
-GRIP_OFFSET = np.array([0.0935, 0.0, 0.0])
+# The grip point in the gripper_link frame: between the finger pads, 2.4 cm short of the fingertips
+# (the finger meshes span x = 0.064..0.154 there). gripper_pose() and the scripted planner both use it.
+GRIP_OFFSET = np.array([0.13, 0.0, 0.0])
 
 
 def load_physics(xml_path, render_quality: str = "faithful") -> dm_mujoco.Physics:

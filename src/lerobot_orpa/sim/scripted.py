@@ -51,6 +51,12 @@ OPEN, CLOSED = 1.0, 0.0
 # Gripper command at the start pose, so the first action matches where the fingers are.
 START_GRIPPER = float(normalize_puppet_gripper_position(START_ARM_POSE[6]))
 _ARM_BASE = {"left": np.array([-0.469, 0.5]), "right": np.array([0.469, 0.5])}
+PICK_PITCH = np.pi / 3  # cube grasp: 60 degrees below horizontal
+GRASP_DZ = 0.012  # grip point above the cube centre, so the tilted fingertips clear the table
+# Integral gain on the arm joints' tracking error in the joint task (grippers are left as commanded).
+_KI = 0.05
+_MAX_CORRECTION = 0.15  # rad
+_ARM_JOINTS = np.array([1.0] * 6 + [0.0] + [1.0] * 6 + [0.0])
 
 
 @dataclass
@@ -157,8 +163,9 @@ def _transfer_plan(cube, start, measured) -> _Plan:
     """Right arm picks the cube and lifts it to the meet point; the left arm takes it from the side."""
     t = _T[TRANSFER_CUBE]
     c = np.array([cube[0], cube[1], 0.02])  # the cube rests on the table (z = half its size)
-    # Straight-down grasp, fingers closing along world y (the cube's faces), facing away from the right base.
-    q_pick = _down_quat(np.pi)
+    # Tilted grasp yawed along the line from the right arm's base to the cube, so the wrist never flips.
+    heading = np.arctan2(c[1] - _ARM_BASE["right"][1], c[0] - _ARM_BASE["right"][0])
+    q_pick = _down_quat(heading, PICK_PITCH)
     q_meet_r = _down_quat(np.pi, np.pi / 3)
     q_meet_l = _mul(_axis_quat([1, 0, 0], np.pi / 2))  # horizontal toward +x, fingers closing along z
     meet_r = np.array([0.06, 0.5, 0.26])
@@ -170,8 +177,8 @@ def _transfer_plan(cube, start, measured) -> _Plan:
     right = [
         W(0, p0r, q0r, START_GRIPPER),
         W(t["descend"], c + [0, 0, 0.10], q_pick, OPEN),
-        W(t["grasp"], c + [0, 0, -0.005], q_pick, OPEN),
-        W(t["lift"], c + [0, 0, -0.005], q_pick, CLOSED),
+        W(t["grasp"], c + [0, 0, GRASP_DZ], q_pick, OPEN),
+        W(t["lift"], c + [0, 0, GRASP_DZ], q_pick, CLOSED),
         W(t["meet"], meet_r, q_meet_r, CLOSED),
         W(t["handover"] + 30, meet_r, q_meet_r, CLOSED),
         W(t["retreat"], meet_r, q_meet_r, OPEN),
@@ -189,13 +196,15 @@ def _transfer_plan(cube, start, measured) -> _Plan:
 
 
 PEG_HALF, PIN_HALF = 0.06, 0.04  # peg half-length; the pin's half-length inside the socket
+INSERTION_GRASP_Z = 0.028
 
 
 def _insertion_plan(pose, start, measured) -> _Plan:
     """Right arm picks the peg, left the socket; both lift, align on x, and the peg slides onto the pin."""
     t = _T[INSERTION]
-    peg = np.array([pose[0], pose[1], 0.01])
-    socket = np.array([pose[7], pose[8], 0.022])
+    # Straight-down grasps; the grip point stays high enough that the fingertips clear the table.
+    peg = np.array([pose[0], pose[1], INSERTION_GRASP_Z])
+    socket = np.array([pose[7], pose[8], INSERTION_GRASP_Z])
     q_r, q_l = _down_quat(np.pi), _down_quat(0.0)
     lift_r, lift_l = np.array([0.16, 0.5, 0.22]), np.array([-0.10, 0.5, 0.22])
     # Where each arm's grip point must go so the objects (as actually held) line up on one axis.
@@ -256,8 +265,14 @@ def _mocap_physics(task: str):
 def scripted_trajectory(task: str, object_pose, perturbation: EEPerturbation | None = None) -> np.ndarray:
     """(400, 14) joint-position actions of a scripted demo with the objects at object_pose.
 
-    With a perturbation, that arm's grip-point targets are offset from its start_step on (see EEPerturbation).
+    The mocap model turns grip-point waypoints into joint positions; the joint task runs in lockstep and
+    an integral term on each arm joint removes its steady tracking error (gravity sag, joint friction), so
+    the joint task reaches what the mocap plan reached. Physics is deterministic, so replaying the returned
+    actions in a fresh AlohaSim reproduces that run exactly. With a perturbation, that arm's grip-point
+    targets are offset from its start_step on (see EEPerturbation).
     """
+    from lerobot_orpa.sim.aloha_sim import AlohaSim
+
     check_task(task)
     pose = check_object_pose(task, object_pose)
     physics = _mocap_physics(task)
@@ -269,13 +284,16 @@ def scripted_trajectory(task: str, object_pose, perturbation: EEPerturbation | N
         body = f"vx300s_{arm}/gripper_link"
         physics.data.mocap_pos[i] = physics.named.data.xpos[body]
         physics.data.mocap_quat[i] = physics.named.data.xquat[body]
+    joint_sim = AlohaSim(task)
+    joint_sim.reset(pose)
     measured: dict[str, np.ndarray] = {}
     plan = _PLANNERS[task](pose, start, measured)
     n_substeps = round(DT / physics.model.opt.timestep)
     actions = np.zeros((EPISODE_STEPS, 14))
+    integral = np.zeros(14)
     for t in range(EPISODE_STEPS):
         if t == _MEASURE_STEP[task]:
-            measured.update(_measure(task, physics))
+            measured.update(_measure(task, joint_sim.physics))
             plan = _PLANNERS[task](pose, start, measured)
         grippers = []
         for i, arm in enumerate(ARMS):
@@ -291,9 +309,11 @@ def scripted_trajectory(task: str, object_pose, perturbation: EEPerturbation | N
         physics.set_control(np.array([g[0], -g[0], g[1], -g[1]]))
         physics.step(n_substeps)
         qpos = physics.data.qpos
-        actions[t] = np.concatenate([qpos[0:6], [grippers[0]], qpos[8:14], [grippers[1]]])
+        reference = np.concatenate([qpos[0:6], [grippers[0]], qpos[8:14], [grippers[1]]])
+        actions[t] = reference + integral
+        joint_sim.step(actions[t])
+        integral = np.clip(integral + _KI * _ARM_JOINTS * (reference - joint_sim.qpos()), -_MAX_CORRECTION, _MAX_CORRECTION)
     return actions
-
 
 def replay(task: str, object_pose, actions, sim=None, on_frame=None) -> tuple[list[int], bool]:
     """Replay joint actions in the joint task; returns per-step rewards and whether the episode succeeded.
