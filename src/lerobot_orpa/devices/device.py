@@ -67,8 +67,8 @@ class FeedbackDevice(abc.ABC):
     def give(self, feedback: Feedback) -> None:
         """Feedback stated directly (scripted or socket events with a token)."""
         with self._lock:
-            self.keys.reset()
             self.keys.token, self.keys.arm = feedback.token, feedback.arm
+            self.keys.steps = self.keys.steps_of(feedback)
             self._set(feedback)
 
     def _set(self, feedback: Feedback) -> None:

@@ -81,6 +81,15 @@ class KeyFeedback:
             return False
         return True
 
+    def steps_of(self, feedback: Feedback) -> int:
+        """How many key steps a stated feedback's magnitude is, so a later repeat key grows it."""
+        if feedback.token not in DIRECTIONS:
+            return 0
+        rotation = feedback.token in ROTATIONS
+        size = float(abs(feedback.vector[3:] if rotation else feedback.vector[:3]).max())
+        step = self.steps_cfg.rotation_step if rotation else self.steps_cfg.translation_step
+        return max(1, round(size / step))
+
     @property
     def feedback(self) -> Feedback:
         if self.token == "none":

@@ -12,6 +12,7 @@ import logging
 import queue
 import socket
 import threading
+import time
 
 from .device import FeedbackDevice, FeedbackDeviceError
 from .events import FeedbackEvent, parse_event
@@ -23,7 +24,7 @@ class SocketFeedbackDevice(FeedbackDevice):
     def __init__(self, host: str = "127.0.0.1", port: int = 5557, **kwargs):
         super().__init__(**kwargs)
         self.host, self.port = host, port
-        self._queue: queue.Queue[FeedbackEvent] = queue.Queue()
+        self._queue: queue.Queue[tuple[float, FeedbackEvent]] = queue.Queue()
         self._server: socket.socket | None = None
         self._error: Exception | None = None
 
@@ -48,7 +49,8 @@ class SocketFeedbackDevice(FeedbackDevice):
                 if not line.strip():
                     continue
                 try:
-                    self._queue.put(parse_event(json.loads(line), f"socket line {n}", self.keys.steps_cfg))
+                    event = parse_event(json.loads(line), f"socket line {n}", self.keys.steps_cfg)
+                    self._queue.put((time.perf_counter(), event))
                 except (ValueError, json.JSONDecodeError) as e:
                     logger.warning("operator feedback: skipped a bad socket event: %s", e)
 
@@ -57,13 +59,14 @@ class SocketFeedbackDevice(FeedbackDevice):
             raise FeedbackDeviceError(f"socket server on port {self.port} died: {self._error}")
         while True:
             try:
-                event = self._queue.get_nowait()
+                received_at, event = self._queue.get_nowait()
             except queue.Empty:
                 return
             if event.key is not None:
                 self.press(event.key)
             else:
                 self.give(event.feedback)
+            self.changed_at = received_at  # latency counts from arrival, not from this poll
 
     def disconnect(self) -> None:
         server, self._server = self._server, None

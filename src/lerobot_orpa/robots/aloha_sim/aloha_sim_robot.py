@@ -13,6 +13,7 @@ import numpy as np
 
 from lerobot.lerobot_types import RobotAction, RobotObservation
 from lerobot.robots.robot import Robot
+from lerobot.utils.constants import OBS_ENV_STATE
 from lerobot.utils.decorators import check_if_already_connected, check_if_not_connected
 
 from .config_aloha_sim import AlohaSimRobotConfig
@@ -31,6 +32,7 @@ class AlohaSimRobot(Robot):
         self._sim = None
         self.episode = 0
         self.step_index = 0
+        self.observed_environment_state: np.ndarray | None = None
 
     @property
     def cameras(self) -> dict[str, tuple[int, int, int]]:
@@ -85,6 +87,7 @@ class AlohaSimRobot(Robot):
     def get_observation(self) -> RobotObservation:
         qpos = self._sim.qpos()
         obs = {key: float(v) for key, v in zip(ACTION_KEYS, qpos, strict=True)}
+        self.observed_environment_state = np.asarray(self._sim.env_state(), dtype=np.float32)
         obs.update(self._sim.render())
         return obs
 
@@ -103,10 +106,13 @@ class AlohaSimRobot(Robot):
             self.reset_episode()
         return {k: float(v) for k, v in zip(ACTION_KEYS, target, strict=True)}
 
-    @check_if_not_connected
-    def environment_state(self) -> np.ndarray:
-        """The true object pose(s) now (7 or 14 values): what a state-tier policy perceives."""
-        return np.asarray(self._sim.env_state(), dtype=np.float32)
+    @property
+    def environment_features(self) -> dict:
+        """observation.environment_state: the true object pose(s) at each get_observation, what a
+        state-tier policy perceives. Not a lerobot robot feature (those are motors and cameras), so our
+        record / rollout scripts add it to datasets and policy inputs themselves."""
+        dim = 7 if self.config.task == "AlohaTransferCube-v0" else 14
+        return {OBS_ENV_STATE: {"dtype": "float32", "shape": (dim,), "names": None}}
 
     @check_if_not_connected
     def reward(self) -> int:
