@@ -2,3 +2,4 @@
 
 from lerobot_orpa import policies  # noqa: F401
 from lerobot_orpa import robots, teleoperators  # noqa: F401
+from lerobot_orpa import envs  # noqa: F401

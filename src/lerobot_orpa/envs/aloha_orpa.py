@@ -1,0 +1,169 @@
+"""The aloha_orpa gymnasium env: gym-aloha's joint task (lerobot_orpa.sim) + a failure condition + an operator.
+
+Observations: `agent_pos` (14), `environment_state` (object pose(s), state tier only), `pixels/top`
+(vision tier only) and the operator's latched feedback as `feedback.token` / `feedback.vector` /
+`feedback.arm`, which lerobot's preprocess_observation turns into observation.feedback.*.
+Success is gym-aloha's reward == 4 (the episode terminates there, as in gym-aloha); note that check is
+loose on cube transfer: one left finger touching a cube that is off the table counts, even while the
+right gripper still holds it (info["cube_held_by_left"] gives the strict check on that task).
+"""
+
+from __future__ import annotations
+
+import cv2
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from lerobot_orpa.envs.failure import IK_TOLERANCES, ActionOffset, FailureConfig, displace_object, draw_episode
+from lerobot_orpa.envs.operator import OperatorConfig, SimulatedOperator, grasp_step
+from lerobot_orpa.feedback import ARMS, TOKEN_ID, VECTOR_DIM, VOCAB
+from lerobot_orpa.envs.configuration_aloha_orpa import OBS_TYPES
+from lerobot_orpa.sim import TRANSFER_CUBE, AlohaSim, scripted_trajectory
+from lerobot_orpa.sim.tasks import ENV_STATE_DIM
+
+
+
+def _as_config(cls, value):
+    return value if isinstance(value, cls) else cls(**(value or {}))
+
+
+class AlohaOrpaGymEnv(gym.Env):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+
+    def __init__(
+        self,
+        task: str = TRANSFER_CUBE,
+        obs_type: str = "state",
+        failure: FailureConfig | dict | None = None,
+        operator: OperatorConfig | dict | None = None,
+        observation_height: int = 480,
+        observation_width: int = 640,
+        render_quality: str = "fast",
+        render_mode: str | None = "rgb_array",
+    ):
+        super().__init__()
+        if obs_type not in OBS_TYPES:
+            raise ValueError(f"env.obs_type={obs_type!r}; use one of {list(OBS_TYPES)}")
+        self.task, self.obs_type, self.render_mode = task, obs_type, render_mode
+        self.failure = _as_config(FailureConfig, failure)
+        if self.failure.condition == "perception_offset" and obs_type != "state":
+            raise ValueError(
+                "env.failure.condition=perception_offset displaces the object in observation.environment_state, "
+                "which only the state tier observes; use --env.obs_type=state (see docs/env.md)"
+            )
+        self.operator = SimulatedOperator(_as_config(OperatorConfig, operator))
+        # Only the top camera, and only if observed or rendered into videos.
+        cameras = ("top",) if (obs_type != "state" or render_mode == "rgb_array") else ()
+        self._sim = AlohaSim(task, cameras, observation_height, observation_width, render_quality)
+        self._shadow: AlohaSim | None = None  # replays the reference for the operator
+        self._kinematics = None
+        self._references: dict[tuple, tuple[np.ndarray, int]] = {}
+
+        obs = {
+            "agent_pos": spaces.Box(-1000.0, 1000.0, (14,), np.float64),
+            "feedback.token": spaces.Box(0, len(VOCAB) - 1, (1,), np.int64),
+            "feedback.vector": spaces.Box(-np.inf, np.inf, (VECTOR_DIM,), np.float32),
+            "feedback.arm": spaces.Box(0, len(ARMS) - 1, (1,), np.int64),
+        }
+        if obs_type == "state":
+            obs["environment_state"] = spaces.Box(-1000.0, 1000.0, (ENV_STATE_DIM[task],), np.float64)
+        else:
+            shape = (observation_height, observation_width, 3)
+            obs["pixels"] = spaces.Dict({"top": spaces.Box(0, 255, shape, np.uint8)})
+        self.observation_space = spaces.Dict(obs)
+        self.action_space = spaces.Box(-1.0, 1.0, (14,), np.float32)  # gym-aloha's (joint targets exceed it)
+        self.episode = None
+        self._frame = None
+
+    @property
+    def task_description(self) -> str:
+        return "Transfer the cube to the left gripper." if self.task == TRANSFER_CUBE else "Insert the peg into the socket."
+
+    def _reference(self, episode) -> tuple[np.ndarray, int]:
+        """The arm's grip pose per step of the scripted demo for the true object pose, up to its grasp.
+
+        Planning costs ~1-2 s, so the last few are kept (check_env and reruns reset the same seeds).
+        """
+        key = (episode.object_pose.tobytes(), episode.arm)
+        if key not in self._references:
+            if len(self._references) >= 8:
+                self._references.pop(next(iter(self._references)))
+            self._references[key] = self._plan_reference(episode)
+        return self._references[key]
+
+    def _plan_reference(self, episode) -> tuple[np.ndarray, int]:
+        actions = scripted_trajectory(self.task, episode.object_pose)
+        grasp = grasp_step(actions, episode.arm)
+        if self._shadow is None:
+            self._shadow = AlohaSim(self.task)
+        self._shadow.reset(episode.object_pose)
+        poses = [np.concatenate(self._shadow.gripper_pose(episode.arm))]
+        for a in actions[: grasp + 1]:
+            self._shadow.step(a)
+            poses.append(np.concatenate(self._shadow.gripper_pose(episode.arm)))
+        return np.asarray(poses), grasp
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        episode_seed = seed if seed is not None else int(self.np_random.integers(2**31 - 1))
+        self.episode = ep = draw_episode(self.failure, self.task, episode_seed)
+        self._sim.reset(ep.object_pose)
+        self._t = 0
+        self._execute = None
+        if ep.condition == "action_offset":
+            if self._kinematics is None:
+                from lerobot_orpa.kinematics import AlohaKinematics
+
+                self._kinematics = AlohaKinematics(*IK_TOLERANCES)
+            self._execute = ActionOffset(self._kinematics, ep.arm, ep.offset)
+        reference, grasp = self._reference(ep) if ep.condition != "none" else (None, 0)
+        self.operator.reset(ep.arm, reference, grasp, np.random.default_rng([self.failure.seed, episode_seed, 1]))
+        return self._observation(), self._info()
+
+    def step(self, action):
+        action = np.asarray(action, dtype=np.float64).reshape(14)
+        executed = self._execute(action) if self._execute is not None else action
+        self._sim.step(executed)
+        self._t += 1
+        self.operator.observe(self._t, *self._sim.gripper_pose(self.episode.arm))
+        reward = self._sim.reward()
+        success = reward == 4
+        return self._observation(), float(reward), success, False, self._info(success)
+
+    def _observation(self) -> dict:
+        frame = self.operator.feedback.as_frame()
+        obs = {"agent_pos": self._sim.qpos(), **{k.removeprefix("observation."): v for k, v in frame.items()}}
+        if self.obs_type == "state":
+            state = self._sim.env_state()
+            if self.episode.condition == "perception_offset":
+                state = displace_object(state, self.task, self.episode.arm, self.episode.offset)
+            obs["environment_state"] = state
+            self._frame = None
+        else:
+            self._frame = self._sim.render()["top"]
+            obs["pixels"] = {"top": self._frame}
+        return obs
+
+    def _info(self, success: bool = False) -> dict:
+        info = {
+            "is_success": bool(success),
+            "feedback_token": TOKEN_ID[self.operator.feedback.token],
+            "n_feedback": self.operator.n_feedback,
+        }
+        if self.task == TRANSFER_CUBE:
+            info["cube_held_by_left"] = bool(self._sim.cube_held_by_left())
+        return info
+
+    def render(self) -> np.ndarray | None:
+        """The top camera with the feedback given so far written on it (videos of lerobot-eval)."""
+        if self.render_mode is None:
+            return None
+        frame = self._frame if self._frame is not None else self._sim.render()["top"]
+        frame = np.ascontiguousarray(frame).copy()
+        fb = self.operator.feedback
+        text = "feedback: none" if fb.token == "none" else f"feedback: {fb.token} ({ARMS[fb.arm]} arm)"
+        scale = max(frame.shape[0] / 480, 0.3)
+        cv2.putText(frame, text, (8, int(24 * scale) + 4), cv2.FONT_HERSHEY_SIMPLEX, 0.7 * scale, (255, 255, 0),
+                    max(1, int(2 * scale)), cv2.LINE_AA)
+        return frame

@@ -1,0 +1,107 @@
+"""`--env.type=aloha_orpa`: lerobot's EnvConfig for the ORPA sim benchmark env (see docs/env.md)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+from lerobot.configs import FeatureType, PolicyFeature
+from lerobot.envs.configs import EnvConfig
+from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
+
+from lerobot_orpa.envs.failure import FailureConfig
+from lerobot_orpa.envs.operator import OperatorConfig
+from lerobot_orpa.feedback import FEEDBACK_ARM, FEEDBACK_TOKEN, FEEDBACK_VECTOR, VECTOR_DIM
+
+GYM_NAMESPACE = "gym_aloha_orpa"
+TASKS = ("AlohaTransferCube-v0", "AlohaInsertion-v0")
+OBS_TYPES = ("state", "pixels_agent_pos")
+ENV_STATE_DIM = {"AlohaTransferCube-v0": 7, "AlohaInsertion-v0": 14}
+
+
+@EnvConfig.register_subclass("aloha_orpa")
+@dataclass
+class AlohaOrpaEnv(EnvConfig):
+    """gym-aloha + a failure condition + a simulated operator.
+
+    obs_type: `state` (agent_pos + environment_state, renders nothing for the policy) or
+        `pixels_agent_pos` (agent_pos + the top camera at observation_height x observation_width).
+    observation_height/width also size the videos lerobot-eval renders; render_quality `fast` turns off
+    shadows and MSAA, `faithful` keeps gym-aloha's looks.
+    """
+
+    task: str | None = "AlohaTransferCube-v0"
+    fps: int = 50
+    episode_length: int = 400
+    obs_type: str = "state"
+    observation_height: int = 480
+    observation_width: int = 640
+    render_quality: str = "fast"
+    render_mode: str = "rgb_array"
+    failure: FailureConfig = field(default_factory=FailureConfig)
+    operator: OperatorConfig = field(default_factory=OperatorConfig)
+    features: dict[str, PolicyFeature] = field(
+        default_factory=lambda: {
+            ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(14,)),
+            "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(14,)),
+        }
+    )
+    features_map: dict[str, str] = field(
+        default_factory=lambda: {
+            ACTION: ACTION,
+            "agent_pos": OBS_STATE,
+            "environment_state": OBS_ENV_STATE,
+            "pixels/top": f"{OBS_IMAGES}.top",
+            "feedback.token": FEEDBACK_TOKEN,
+            "feedback.vector": FEEDBACK_VECTOR,
+            "feedback.arm": FEEDBACK_ARM,
+        }
+    )
+
+    def __post_init__(self):
+        if self.task not in TASKS:
+            raise ValueError(f"env.task={self.task!r}; use one of {list(TASKS)}")
+        if self.obs_type not in OBS_TYPES:
+            raise ValueError(f"env.obs_type={self.obs_type!r}; use one of {list(OBS_TYPES)}")
+        if self.episode_length <= 0:
+            raise ValueError(f"env.episode_length={self.episode_length}; give a positive number of steps")
+        if self.observation_height <= 0 or self.observation_width <= 0:
+            raise ValueError("env.observation_height and env.observation_width must be positive")
+        if self.failure.condition == "perception_offset" and self.obs_type != "state":
+            raise ValueError(
+                "env.failure.condition=perception_offset needs --env.obs_type=state (it displaces the object "
+                "in observation.environment_state; the vision tier has no equivalent, see docs/env.md)"
+            )
+        if self.obs_type == "state":
+            self.features["environment_state"] = PolicyFeature(
+                type=FeatureType.ENV, shape=(ENV_STATE_DIM[self.task],)
+            )
+        else:
+            self.features["pixels/top"] = PolicyFeature(
+                type=FeatureType.VISUAL, shape=(self.observation_height, self.observation_width, 3)
+            )
+        # Declared so --eval.recording keeps them; policies never normalize them (docs/CONVENTIONS.md).
+        self.features["feedback.token"] = PolicyFeature(type=FeatureType.STATE, shape=(1,))
+        self.features["feedback.vector"] = PolicyFeature(type=FeatureType.STATE, shape=(VECTOR_DIM,))
+        self.features["feedback.arm"] = PolicyFeature(type=FeatureType.STATE, shape=(1,))
+
+    @property
+    def package_name(self) -> str:
+        """Imported by lerobot if the gym id is unknown; importing it registers the ids."""
+        return "lerobot_orpa.envs"
+
+    @property
+    def gym_id(self) -> str:
+        return f"{GYM_NAMESPACE}/{self.task}"
+
+    @property
+    def gym_kwargs(self) -> dict:
+        return {
+            "obs_type": self.obs_type,
+            "failure": asdict(self.failure),
+            "operator": asdict(self.operator),
+            "observation_height": self.observation_height,
+            "observation_width": self.observation_width,
+            "render_quality": self.render_quality,
+            "render_mode": self.render_mode,
+            "max_episode_steps": self.episode_length,
+        }

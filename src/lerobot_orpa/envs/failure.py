@@ -1,0 +1,176 @@
+"""Failure conditions of the aloha_orpa env (docs/CONVENTIONS.md), drawn per episode from the reset seed.
+
+Every condition is one 6-d vector `DIRECTIONS[word] * magnitude` on one arm's side of the task:
+- action_offset: the executed actions move that arm's grip point by the vector (a miscalibration, through
+  IK); the policy still observes the true state.
+- perception_offset: the policy perceives that arm's object displaced by the vector (state tier).
+- object_shift: that arm's object starts beyond the edge of the demos' sampling range, by the vector.
+- none: nothing is changed.
+The object pose comes from the reset seed alone, so the same seed gives the same object under every
+condition (paired comparisons); direction, magnitude and arm come from (failure.seed, reset seed).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from lerobot_orpa.feedback import DIRECTIONS, TRANSLATIONS
+
+CONDITIONS = ("none", "action_offset", "perception_offset", "object_shift")
+FAILURE_ARMS = ("left", "right", "any")
+# An object on the table can be shifted sideways or turned about z, not lifted or tilted.
+OBJECT_SHIFT_DIRECTIONS = ("too_left", "too_right", "too_far", "too_close", "too_cw", "too_ccw")
+# (position m, rotation rad, iterations) for the fault's IK: the right arm's solves stall 2-3 mm short of
+# the default 0.1 mm on many demo poses, which would cost 40 ms a step; 3 mm on a 2-3 cm fault is enough.
+IK_TOLERANCES = (3e-3, 3e-2, 40)
+TRANSFER_CUBE, INSERTION = "AlohaTransferCube-v0", "AlohaInsertion-v0"
+
+
+@dataclass
+class FailureConfig:
+    """What goes wrong in each episode.
+
+    directions: words of docs/CONVENTIONS.md; one is drawn per episode.
+    magnitude_min/max: the vector's length, metres for translation words, radians for rotation words.
+    arm: the arm at fault, or `any` to draw it per episode.
+    seed: varies direction/magnitude/arm independently of the object pose (which follows the reset seed).
+    """
+
+    condition: str = "none"
+    directions: list[str] = field(default_factory=lambda: ["too_left", "too_right", "too_far", "too_close"])
+    magnitude_min: float = 0.02
+    magnitude_max: float = 0.03
+    arm: str = "any"
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.condition not in CONDITIONS:
+            raise ValueError(f"env.failure.condition={self.condition!r}; use one of {list(CONDITIONS)}")
+        if not self.directions:
+            raise ValueError("env.failure.directions is empty; give at least one word, e.g. '[too_left]'")
+        unknown = [d for d in self.directions if d not in DIRECTIONS]
+        if unknown:
+            raise ValueError(f"env.failure.directions has unknown words {unknown}; use some of {list(DIRECTIONS)}")
+        if self.condition == "object_shift":
+            bad = [d for d in self.directions if d not in OBJECT_SHIFT_DIRECTIONS]
+            if bad:
+                raise ValueError(
+                    f"env.failure.directions {bad} cannot shift an object lying on the table; with "
+                    f"condition=object_shift use some of {list(OBJECT_SHIFT_DIRECTIONS)}"
+                )
+        if not 0 <= self.magnitude_min <= self.magnitude_max:
+            raise ValueError(
+                f"env.failure.magnitude_min={self.magnitude_min}, magnitude_max={self.magnitude_max}; "
+                "need 0 <= magnitude_min <= magnitude_max"
+            )
+        if self.arm not in FAILURE_ARMS:
+            raise ValueError(f"env.failure.arm={self.arm!r}; use one of {list(FAILURE_ARMS)}")
+
+
+@dataclass
+class FailureEpisode:
+    """The drawn parameters of one episode; `object_pose` is where the objects really start."""
+
+    condition: str
+    direction: str
+    magnitude: float
+    arm: str
+    object_pose: np.ndarray
+    seed: int
+
+    @property
+    def offset(self) -> np.ndarray:
+        """The condition's 6-d vector (dx, dy, dz, droll, dpitch, dyaw); zeros under `none`."""
+        if self.condition == "none":
+            return np.zeros(6)
+        return DIRECTIONS[self.direction].astype(np.float64) * self.magnitude
+
+
+def object_slice(task: str, arm: str) -> slice:
+    """The arm's object in environment_state: the cube (both arms grasp it), or peg (right) / socket (left)."""
+    if task == INSERTION:
+        return slice(0, 7) if arm == "right" else slice(7, 14)
+    return slice(0, 7)
+
+
+def _object_range(task: str, arm: str) -> np.ndarray:
+    """(3, 2) low/high of the demos' sampling range for that arm's object (gym-aloha's ranges)."""
+    from lerobot_orpa.sim.tasks import _RANGES
+
+    name = "cube" if task == TRANSFER_CUBE else ("peg" if arm == "right" else "socket")
+    return np.asarray(_RANGES[name], dtype=np.float64)
+
+
+def rotate_quat(quat_wxyz: np.ndarray, drpy: np.ndarray) -> np.ndarray:
+    """quat turned by world-frame roll/pitch/yaw (the feedback vectors' convention)."""
+    from lerobot_orpa.kinematics import rotation_from_rpy
+    import mink
+
+    return (rotation_from_rpy(*drpy) @ mink.SO3(np.asarray(quat_wxyz, dtype=np.float64))).wxyz
+
+
+def displace_object(env_state: np.ndarray, task: str, arm: str, offset: np.ndarray) -> np.ndarray:
+    """environment_state with the arm's object moved by offset (translation, then rotation in place)."""
+    out = np.array(env_state, dtype=np.float64)
+    s = object_slice(task, arm)
+    obj = out[s]
+    obj[:3] += offset[:3]
+    if np.any(offset[3:]):
+        obj[3:7] = rotate_quat(obj[3:7], offset[3:])
+    out[s] = obj
+    return out
+
+
+def shift_beyond_range(pose: np.ndarray, task: str, arm: str, direction: str, magnitude: float) -> np.ndarray:
+    """The pose with the arm's object placed `magnitude` beyond the range edge the direction points to."""
+    out = np.array(pose, dtype=np.float64)
+    s = object_slice(task, arm)
+    vec = DIRECTIONS[direction]
+    if direction in TRANSLATIONS:
+        axis = int(np.flatnonzero(vec[:3])[0])
+        low, high = _object_range(task, arm)[axis]
+        out[s.start + axis] = (high + magnitude) if vec[axis] > 0 else (low - magnitude)
+    else:  # the demos' objects are never turned: any yaw is outside their range
+        out[s.start + 3 : s.stop] = rotate_quat(out[s.start + 3 : s.stop], vec[3:] * magnitude)
+    return out
+
+
+def draw_episode(config: FailureConfig, task: str, seed: int) -> FailureEpisode:
+    """The episode for a reset seed: same (config, task, seed) -> same episode."""
+    from lerobot_orpa.sim import sample_object_pose
+
+    pose = sample_object_pose(task, np.random.default_rng(seed))
+    rng = np.random.default_rng([config.seed, seed])
+    direction = config.directions[int(rng.integers(len(config.directions)))]
+    magnitude = float(rng.uniform(config.magnitude_min, config.magnitude_max))
+    arm = ("left", "right")[int(rng.integers(2))] if config.arm == "any" else config.arm
+    if config.condition == "object_shift":
+        pose = shift_beyond_range(pose, task, arm, direction, magnitude)
+    return FailureEpisode(config.condition, direction, magnitude, arm, pose, seed)
+
+
+class ActionOffset:
+    """Executes actions with one arm's grip point offset by a constant world-frame vector (via IK).
+
+    Each step's IK is seeded with the last solution; if a target is out of reach the last joint
+    correction is reused, so the fault stays a smooth miscalibration instead of a jump.
+    """
+
+    def __init__(self, kinematics, arm: str, offset: np.ndarray):
+        self.kinematics, self.arm, self.offset = kinematics, arm, np.asarray(offset, dtype=np.float64)
+        self._previous: np.ndarray | None = None
+        self._delta = np.zeros(14)
+
+    def __call__(self, action: np.ndarray) -> np.ndarray:
+        from lerobot_orpa.kinematics import KinematicsError
+
+        action = np.asarray(action, dtype=np.float64)
+        try:
+            executed = self.kinematics.offset_joints(action, self.arm, self.offset, initial=self._previous)
+            self._delta = executed - action
+        except KinematicsError:
+            executed = action + self._delta
+        self._previous = executed
+        return executed

@@ -1,0 +1,118 @@
+"""A simulated operator: watches the true state and speaks once the faulty arm is about to grasp.
+
+What it compares: the faulty arm's true grip point (and orientation) against the same arm in a reference
+execution, the scripted demo for the episode's true object pose replayed in a shadow sim, at the same
+step (frames of a scripted plan align in time, docs: lerobot_orpa.sim). That difference is what a person
+sees as "the gripper is too far left of where it should be"; it holds for every condition: an execution
+offset, a policy fooled by a displaced perception, or an object outside the demos.
+
+When: `lead_steps` steps before the reference closes that arm's gripper (the approach, above the object),
+the operator judges the error; it speaks `delay_steps` later. The word is feedback.token_for_error of
+the error (+ Gaussian noise) with the tolerances below (`good` when within them); in `continuous` mode the
+vector is the error itself, in `discrete` mode it is zeros. The arm is the faulty one.
+The env's observation holds the last utterance until the next one (a latched channel, as a key pressed at
+deployment): a policy sees the feedback on every following step. With `repeat_every` > 0 the operator
+re-judges every that many steps until the reference grasp and restates the word while the same error
+persists (counted in info["n_feedback"]; the observation is unchanged since the word is the same); it
+falls silent once the error is gone or has changed direction. Under the `none` condition it never speaks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lerobot_orpa.feedback import ARM_ID, NO_FEEDBACK, Feedback, token_for_error
+
+OPERATOR_MODES = ("discrete", "continuous")
+
+
+@dataclass
+class OperatorConfig:
+    """How the simulated operator speaks; tolerances and noise in metres / radians, delays in steps."""
+
+    mode: str = "discrete"
+    tolerance: float = 0.01
+    rotation_tolerance: float = 0.1
+    lead_steps: int = 20
+    delay_steps: int = 0
+    noise_std: float = 0.0
+    rotation_noise_std: float = 0.0
+    repeat_every: int = 0
+
+    def __post_init__(self):
+        if self.mode not in OPERATOR_MODES:
+            raise ValueError(f"env.operator.mode={self.mode!r}; use one of {list(OPERATOR_MODES)}")
+        for name in ("tolerance", "rotation_tolerance"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"env.operator.{name}={getattr(self, name)}; give a positive value")
+        for name in ("lead_steps", "delay_steps", "noise_std", "rotation_noise_std", "repeat_every"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"env.operator.{name}={getattr(self, name)}; give a value >= 0")
+
+
+def pose_error(pos, quat, ref_pos, ref_quat) -> np.ndarray:
+    """(dx, dy, dz, droll, dpitch, dyaw): translation and world-frame rotation vector from ref to actual."""
+    import mink
+
+    rot = (mink.SO3(np.asarray(quat, dtype=np.float64)) @ mink.SO3(np.asarray(ref_quat, dtype=np.float64)).inverse()).log()
+    return np.concatenate([np.asarray(pos) - np.asarray(ref_pos), rot])
+
+
+def grasp_step(reference_actions: np.ndarray, arm: str) -> int:
+    """Index of the first reference action that closes the arm's gripper (its command starts falling)."""
+    g = reference_actions[:, 6 if arm == "left" else 13]
+    closing = np.flatnonzero(np.diff(g) < -1e-6)
+    return int(closing[0] + 1) if len(closing) else len(g)
+
+
+class SimulatedOperator:
+    """Deterministic given (config, episode rng): call reset() per episode, then observe() after each step."""
+
+    def __init__(self, config: OperatorConfig):
+        self.config = config
+        self.feedback = NO_FEEDBACK
+        self.n_feedback = 0
+        self._silent = True
+
+    def reset(self, arm: str | None, reference: np.ndarray | None, grasp: int, rng: np.random.Generator):
+        """reference: (grasp + 1, 7) grip pos+quat of the arm per step of the reference; None = stay silent."""
+        self.feedback, self.n_feedback = NO_FEEDBACK, 0
+        self._silent = reference is None
+        self._arm, self._reference, self._grasp, self._rng = arm, reference, grasp, rng
+        self.judge_step = max(1, grasp - self.config.lead_steps)
+        self._pending: tuple[int, Feedback] | None = None
+        self._next_check: int | None = None
+
+    def _judge(self, t: int, pos, quat) -> tuple[str, np.ndarray]:
+        ref = self._reference[min(t, len(self._reference) - 1)]
+        error = pose_error(pos, quat, ref[:3], ref[3:])
+        c = self.config
+        error += np.concatenate(
+            [self._rng.normal(0, c.noise_std, 3) if c.noise_std else np.zeros(3),
+             self._rng.normal(0, c.rotation_noise_std, 3) if c.rotation_noise_std else np.zeros(3)]
+        )
+        return token_for_error(error, c.tolerance, c.rotation_tolerance), error
+
+    def observe(self, t: int, pos, quat) -> Feedback:
+        """The latched feedback after step t, given the faulty arm's true grip pose at t."""
+        if self._silent:
+            return self.feedback
+        c = self.config
+        if t == self.judge_step:
+            token, error = self._judge(t, pos, quat)
+            vector = error if (c.mode == "continuous" and token != "good") else np.zeros(6)
+            self._pending = (t + c.delay_steps, Feedback(token, vector, ARM_ID[self._arm]))
+        if self._pending is not None and t >= self._pending[0]:
+            self.feedback, self._pending = self._pending[1], None
+            self.n_feedback += 1
+            self._next_check = t + c.repeat_every if (c.repeat_every and self.feedback.token != "good") else None
+        elif self._next_check is not None and t >= self._next_check:
+            token, _ = self._judge(t, pos, quat)
+            if token == self.feedback.token and t <= self._grasp:
+                self.n_feedback += 1
+                self._next_check = t + c.repeat_every
+            else:
+                self._next_check = None
+        return self.feedback

@@ -1,0 +1,73 @@
+"""Write an act_ik checkpoint for `lerobot-eval --policy.path`: nothing is trained, the base is copied in.
+
+    python -m lerobot_orpa.policies.act_ik.make_checkpoint --base=<ACT checkpoint folder> --out=<dir> \
+        [--offset_size=0.02] [--rotation_size=0.1] [--feedback_mode=discrete|continuous]
+
+The folder is written beside --out and moved into place at the end, so a failed run leaves no
+half-checkpoint at --out.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import draccus
+
+
+@dataclass
+class MakeCheckpointConfig:
+    base: str | None = None
+    out: str | None = None
+    offset_size: float = 0.02
+    rotation_size: float = 0.1
+    feedback_mode: str = "discrete"
+
+
+def make_checkpoint(cfg: MakeCheckpointConfig) -> Path:
+    import lerobot_orpa  # noqa: F401  (registers act_ik)
+    from lerobot_orpa.policies.act_ik.configuration_act_ik import ActIkConfig
+    from lerobot_orpa.policies.act_ik.modeling_act_ik import ActIkPolicy
+    from lerobot_orpa.policies.act_ik.processor_act_ik import make_act_ik_pre_post_processors
+    from lerobot_orpa.policies.frozen_base import act_config_from_dict
+
+    if not cfg.base or not cfg.out:
+        raise ValueError("give both --base=<ACT checkpoint folder> and --out=<new folder>")
+    out = Path(cfg.out)
+    if out.exists() and any(out.iterdir()):
+        raise FileExistsError(f"--out={out} exists and is not empty; give a new folder or remove it")
+    config = ActIkConfig(
+        base_policy_path=cfg.base,
+        offset_size=cfg.offset_size,
+        rotation_size=cfg.rotation_size,
+        feedback_mode=cfg.feedback_mode,
+        device="cpu",
+    )
+    base = act_config_from_dict(config.base_config)
+    config.input_features, config.output_features = base.input_features, base.output_features
+    policy = ActIkPolicy(config)
+    pre, post = make_act_ik_pre_post_processors(config)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        policy.save_pretrained(tmp)
+        pre.save_pretrained(tmp)
+        post.save_pretrained(tmp)
+        if out.exists():
+            out.rmdir()
+        tmp.rename(out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out
+
+
+@draccus.wrap()
+def main(cfg: MakeCheckpointConfig):
+    print(f"act_ik checkpoint written to {make_checkpoint(cfg)}")
+
+
+if __name__ == "__main__":
+    main()
