@@ -1,0 +1,168 @@
+"""Operator feedback devices: the keymap, the scripted and socket sources, and failure handling."""
+
+import json
+import logging
+import socket
+import time
+
+import numpy as np
+import pytest
+
+from lerobot_orpa.devices import (
+    KEYMAP,
+    RECORDING_KEYS,
+    FeedbackDevice,
+    KeyFeedback,
+    MagnitudeSteps,
+    ScriptedFeedbackDeviceConfig,
+    SocketFeedbackDeviceConfig,
+    make_feedback_device,
+    parse_events,
+)
+from lerobot_orpa.devices.scripted import ScriptedFeedbackDevice
+from lerobot_orpa.devices.socket_device import SocketFeedbackDevice
+from lerobot_orpa.feedback import DIRECTIONS, NO_FEEDBACK, VOCAB
+
+STEPS = MagnitudeSteps(translation_step=0.01, rotation_step=0.05, max_steps=4, shift_steps=3)
+
+
+def test_keymap_covers_every_word_and_leaves_lerobots_keys_alone():
+    assert set(KEYMAP.values()) == set(VOCAB) - {"none"}
+    assert not set(KEYMAP) & set(RECORDING_KEYS)
+
+
+def test_repeats_and_shift_set_the_magnitude_and_a_new_word_restarts():
+    keys = KeyFeedback(STEPS)
+    keys.press("a")
+    np.testing.assert_allclose(keys.feedback.vector, DIRECTIONS["too_left"] * 0.01)
+    keys.press("a")
+    np.testing.assert_allclose(keys.feedback.vector, DIRECTIONS["too_left"] * 0.02)
+    keys.press("A")  # +3 steps, capped at max_steps=4
+    np.testing.assert_allclose(keys.feedback.vector, DIRECTIONS["too_left"] * 0.04)
+    keys.press("c")  # a rotation restarts at one rotation step
+    assert keys.feedback.token == "too_cw"
+    np.testing.assert_allclose(keys.feedback.vector, DIRECTIONS["too_cw"] * 0.05)
+
+
+def test_arm_keys_apply_to_the_current_word_and_clear_drops_everything():
+    keys = KeyFeedback(STEPS)
+    keys.press("2")
+    keys.press("h")
+    assert (keys.feedback.token, keys.feedback.arm) == ("too_high", 2)
+    keys.press("1")
+    assert keys.feedback.arm == 1
+    keys.press("g")
+    assert keys.feedback.token == "good" and not keys.feedback.vector.any()
+    keys.press("space")
+    assert keys.feedback is NO_FEEDBACK
+    assert keys.press("z") is False
+
+
+def test_recording_keys_set_lerobots_events_not_feedback():
+    events = {"exit_early": False, "rerecord_episode": False, "stop_recording": False}
+    device = FeedbackDevice.__new__(FeedbackDevice)
+    FeedbackDevice.__init__(device, STEPS, events)
+    device.press("r")
+    assert events["rerecord_episode"] and events["exit_early"]
+    device.press("q")
+    assert events["stop_recording"]
+    assert device.poll(0) is NO_FEEDBACK
+
+
+def test_scripted_events_apply_at_their_step_and_episode(tmp_path):
+    path = tmp_path / "events.jsonl"
+    path.write_text(
+        "\n".join(
+            json.dumps(e)
+            for e in [
+                {"step": 3, "token": "too_far", "magnitude": 0.03, "arm": "right"},
+                {"step": 5, "key": "w"},  # a repeat of the same word: one step more
+                {"step": 7, "token": "none"},
+                {"episode": 1, "step": 0, "token": "good"},
+            ]
+        )
+    )
+    device = make_feedback_device(ScriptedFeedbackDeviceConfig(path=str(path), max_steps=10))
+    device.connect()
+    device.start_episode(0)
+    seen = [device.poll(s) for s in range(9)]
+    assert [f.token for f in seen] == ["none"] * 3 + ["too_far"] * 4 + ["none"] * 2
+    np.testing.assert_allclose(seen[3].vector, [0, 0.03, 0, 0, 0, 0], atol=1e-7)
+    np.testing.assert_allclose(seen[5].vector, [0, 0.04, 0, 0, 0, 0], atol=1e-7)
+    assert seen[3].arm == 2
+    device.start_episode(1)
+    assert device.poll(0).token == "good"
+    device.start_episode(2)
+    assert device.poll(100).token == "none"  # the episode-less events ran again, ending in a clear
+
+
+@pytest.mark.parametrize(
+    ("line", "message"),
+    [
+        ('{"step": 1, "token": "too_lefty"}', "events.jsonl:1: unknown feedback token 'too_lefty'"),
+        ('{"step": 1}', "exactly one of `key`"),
+        ('{"step": -2, "key": "a"}', "`step` must be a non-negative integer"),
+        ('{"step": 1, "t": 2, "key": "a"}', "not both"),
+        ('{"step": 1, "token": "good", "magnitude": 0.1}', "has no direction"),
+        ('{"step": 1, "token": "too_low", "vector": [1, 2]}', "give 6"),
+        ('{"step": 1, "token": "too_low", "arm": "middle"}', "unknown feedback arm"),
+        ('{"stp": 1, "key": "a"}', "unknown event fields"),
+        ("not json", "not valid JSON"),
+    ],
+)
+def test_bad_events_name_the_line_and_the_fix(line, message):
+    with pytest.raises(ValueError, match=message.replace("(", r"\(").replace("[", r"\[")):
+        parse_events(line, "events.jsonl", STEPS)
+
+
+def test_missing_events_file_names_the_flag(tmp_path):
+    device = make_feedback_device(ScriptedFeedbackDeviceConfig(path=str(tmp_path / "nope.jsonl")))
+    with pytest.raises(FileNotFoundError, match="--feedback.path"):
+        device.connect()
+
+
+def _wait_for(device, token, timeout=5.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        feedback = device.poll(0)
+        if feedback.token == token:
+            return feedback
+        time.sleep(0.01)
+    raise AssertionError(f"no {token} within {timeout} s")
+
+
+def test_socket_clients_send_events_and_bad_lines_are_skipped(caplog):
+    device = make_feedback_device(SocketFeedbackDeviceConfig(port=0))
+    assert isinstance(device, SocketFeedbackDevice)
+    device.connect()
+    try:
+        with socket.create_connection(("127.0.0.1", device.port)) as client:
+            client.sendall(b"garbage\n" + json.dumps({"token": "tilted_up", "arm": 1}).encode() + b"\n")
+            feedback = _wait_for(device, "tilted_up")
+            np.testing.assert_allclose(feedback.vector, DIRECTIONS["tilted_up"] * 0.05)
+            client.sendall(b'{"key": "space"}\n')
+            _wait_for(device, "none")
+        assert "skipped a bad socket event" in caplog.text
+        assert not device.failed
+    finally:
+        device.disconnect()
+
+
+class BrokenDevice(ScriptedFeedbackDevice):
+    """A source that dies at step 4 (as a lost terminal or a crashed front end would)."""
+
+    def _update(self, step):
+        if step >= 4:
+            raise OSError("input/output error")
+        super()._update(step)
+
+
+def test_a_failing_device_logs_once_and_answers_none_from_then_on(caplog):
+    device = BrokenDevice(events=parse_events('{"step": 1, "token": "too_low"}', "x", STEPS))
+    device.connect()
+    device.start_episode(0)
+    with caplog.at_level(logging.ERROR):
+        tokens = [device.poll(s).token for s in range(8)]
+    assert tokens == ["none", "too_low", "too_low", "too_low"] + ["none"] * 4
+    assert device.failed
+    assert caplog.text.count("operator feedback device failed (OSError: input/output error)") == 1
