@@ -72,13 +72,24 @@ def test_offset_joints_moves_grip_point_by_offset(kin, arm):
         assert quat_angle(quat, expected) < 1e-2
 
 
-def test_joint_limits_hold_when_target_needs_them(kin):
-    """A target straight above the shoulder needs the shoulder past its limit: IK refuses, never exceeds."""
-    with pytest.raises(KinematicsError, match="cannot reach"):
-        kin.ik(HOME, "left", [-0.469, 0.5, 0.9])
+def test_joint_limits_hold_over_random_targets(kin):
+    """Targets all over (and beyond) the reachable space: every solution is within the joint limits, some
+    of them on a limit (so the limit was active), and the rest are refused with KinematicsError."""
+    rng = np.random.default_rng(0)
     lower, upper = kin.joint_limits("left")
-    q = kin.offset_joints(HOME, "left", [0.0, 0.0, 0.05, 0, 0, 0])
-    assert np.all(q[:6] >= lower) and np.all(q[:6] <= upper)
+    solved = on_limit = 0
+    for _ in range(40):
+        target = rng.uniform([-0.9, 0.1, 0.0], [0.3, 0.9, 0.8])
+        try:
+            q = kin.ik(HOME, "left", target)
+        except KinematicsError:
+            continue
+        solved += 1
+        assert np.all(q[:6] >= lower - 1e-9) and np.all(q[:6] <= upper + 1e-9)
+        on_limit += bool(np.any(np.minimum(q[:6] - lower, upper - q[:6]) < 1e-3))
+    assert solved >= 30 and on_limit >= 1
+    with pytest.raises(KinematicsError, match="cannot reach"):
+        kin.ik(HOME, "left", [-0.469, 0.5, 1.3])
 
 
 def test_offset_trajectory_applies_from_start(kin):

@@ -1,0 +1,1 @@
+"""Corrective datasets: read demos, perturb their execution, write episodes with feedback labels."""

@@ -17,7 +17,7 @@ from lerobot_orpa.kinematics.layout import ARM_JOINTS, ARMS, check_arm, check_ve
 
 # Grip point in each gripper_link frame (orientation: gripper_link's): on the gripper axis between the
 # finger pads, the same point as lerobot_orpa.sim's gripper_pose (tests/test_kinematics.py checks they agree).
-GRIP_POINT = (0.0935, 0.0, 0.0)
+GRIP_POINT = (0.13, 0.0, 0.0)
 MAX_STEP = 0.2  # rad per solver iteration
 MJCF = ASSETS_DIR / "bimanual_viperx_transfer_cube.xml"
 

@@ -1,0 +1,110 @@
+"""The perturbed execution of one corrective episode, computed in a worker process.
+
+resim: re-plan the scripted demo with the end-effector offset (sim.scripted_trajectory + EEPerturbation)
+and re-simulate it from the demo's initial object pose, so states, images and actions are those of the
+failing execution. kinematic: offset the demo's own actions through IK (any ALOHA dataset); observations
+stay the source's. Camera frames go to a .npy file beside the output instead of through the pipe.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from lerobot_orpa.data.perturbation import EpisodeSpec
+from lerobot_orpa.kinematics import AlohaKinematics, KinematicsError
+from lerobot_orpa.sim import AlohaSim, EEPerturbation, scripted_trajectory
+
+
+@dataclass
+class Job:
+    spec: EpisodeSpec
+    mode: str
+    task: str | None
+    reference: np.ndarray  # (T, 14) the demo's actions
+    object_pose: np.ndarray | None
+    cameras: tuple[str, ...] = ()
+    height: int = 480
+    width: int = 640
+    render_quality: str = "fast"
+    image_dir: Path | None = None
+
+
+@dataclass
+class Execution:
+    perturbed: np.ndarray  # (T, 14) executed actions
+    state: np.ndarray | None = None  # resim only
+    env_state: np.ndarray | None = None
+    image_files: dict[str, Path] = field(default_factory=dict)
+
+
+_cache: dict = {}  # per-process AlohaKinematics / AlohaSim, built once
+
+
+def _kinematics() -> AlohaKinematics:
+    if "kin" not in _cache:
+        _cache["kin"] = AlohaKinematics()
+    return _cache["kin"]
+
+
+def _sim(job: Job) -> AlohaSim:
+    key = (job.task, job.cameras, job.height, job.width, job.render_quality)
+    if key not in _cache:
+        _cache[key] = AlohaSim(job.task, job.cameras, job.height, job.width, job.render_quality)
+    return _cache[key]
+
+
+def run(job: Job) -> Execution:
+    spec = job.spec
+    try:
+        if job.mode == "kinematic":
+            return Execution(_kinematic(job))
+        return _resim(job)
+    except KinematicsError as e:
+        raise KinematicsError(
+            f"corrective episode {spec.episode_index} (source episode {spec.source_episode}, {spec.word} "
+            f"{spec.magnitude:.3f} on the {spec.arm} arm): {e}; lower --magnitude_max"
+        ) from e
+
+
+def _kinematic(job: Job) -> np.ndarray:
+    spec = job.spec
+    if spec.good:
+        return job.reference.copy()
+    return _kinematics().offset_trajectory(job.reference, spec.arm, spec.offset, start=spec.start_step)
+
+
+def _resim(job: Job) -> Execution:
+    spec = job.spec
+    if spec.good:
+        actions = job.reference.copy()
+    else:
+        perturbation = EEPerturbation(spec.arm, spec.offset, start_step=spec.start_step)
+        actions = scripted_trajectory(job.task, job.object_pose, perturbation)
+    if len(actions) != len(job.reference):
+        raise ValueError(
+            f"source episode {spec.source_episode} has {len(job.reference)} frames but the re-planned demo has "
+            f"{len(actions)}; --mode=resim needs demos from lerobot-orpa-sim-record (or use --mode=kinematic)"
+        )
+    sim = _sim(job)
+    sim.reset(job.object_pose)
+    n = len(actions)
+    state, env = np.zeros((n, 14), np.float32), None
+    frames = {}
+    for cam in job.cameras:
+        path = Path(job.image_dir) / f"episode_{spec.episode_index:06d}_{cam}.npy"
+        frames[cam] = (path, np.lib.format.open_memmap(path, "w+", np.uint8, (n, job.height, job.width, 3)))
+    for t, action in enumerate(actions):
+        state[t] = sim.qpos()
+        e = sim.env_state()
+        env = np.zeros((n, len(e)), np.float32) if env is None else env
+        env[t] = e
+        if frames:
+            for cam, image in sim.render().items():
+                frames[cam][1][t] = image
+        sim.step(action)
+    for _, array in frames.values():
+        array.flush()
+    return Execution(actions, state, env, {cam: path for cam, (path, _) in frames.items()})

@@ -1,0 +1,131 @@
+"""What one corrective episode is (EpisodeSpec) and how its perturbed execution is computed.
+
+All randomness is drawn up front in the main process from --seed (sample_specs), so results do not depend
+on the number of workers or their scheduling; workers only run the deterministic computations here.
+
+Time alignment: frame t of a corrective episode pairs the perturbed execution at step t (its observation
+in resim mode, the perturbed action chunk starting at t) with the reference demo's action at the same t.
+EEPerturbation keeps every phase's timing, so step t of both executions is the same moment of the task.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import mink
+import numpy as np
+
+from lerobot_orpa.feedback import DIRECTIONS, Feedback
+from lerobot_orpa.kinematics import rotation_from_rpy
+from lerobot_orpa.sim import INSERTION, PHASES
+
+MODES = ("resim", "kinematic")
+ARM_CHOICES = ("left", "right", "both")
+START = "start"
+
+
+@dataclass
+class EpisodeSpec:
+    """One corrective episode: which demo, which error, from when. word 'good' = unperturbed."""
+
+    episode_index: int
+    source_episode: int  # position of the demo in the source dataset
+    word: str
+    magnitude: float
+    arm: str
+    start_phase: str
+    start_step: int
+    seed: int
+
+    @property
+    def good(self) -> bool:
+        return self.word == "good"
+
+    @property
+    def offset(self) -> np.ndarray:
+        """World-frame offset of the arm's grip point (dx, dy, dz, droll, dpitch, dyaw): the error seen."""
+        if self.good:
+            return np.zeros(6)
+        return DIRECTIONS[self.word].astype(np.float64) * self.magnitude
+
+    def feedback(self) -> Feedback:
+        if self.good:
+            return Feedback("good")
+        return Feedback.directional(self.word, self.magnitude, self.arm)
+
+    def record(self) -> dict:
+        return {**asdict(self), "offset": self.offset.tolist()}
+
+
+def start_step(task: str | None, phase: str) -> int:
+    if phase == START:
+        return 0
+    if task is None:
+        raise ValueError(
+            f"--start_phase={phase!r} needs the sim task to look up its phases, and it could not be inferred "
+            "from the source; pass --task or use --start_phase=start"
+        )
+    phases = dict(PHASES[task])
+    if phase not in phases:
+        raise ValueError(f"unknown --start_phase={phase!r} for {task}; use 'start' or one of {list(phases)}")
+    return phases[phase]
+
+
+def sample_specs(
+    num_source_episodes: int,
+    episodes_per_demo: int,
+    directions: list[str],
+    magnitude_min: float,
+    magnitude_max: float,
+    arm: str,
+    start_phase: str,
+    first_step: int,
+    good_fraction: float,
+    seed: int,
+) -> list[EpisodeSpec]:
+    """episodes_per_demo corrective episodes per demo; round(good_fraction * n) of them `good`."""
+    rng = np.random.default_rng(seed)
+    n = num_source_episodes * episodes_per_demo
+    good = set(rng.permutation(n)[: round(good_fraction * n)].tolist())
+    specs = []
+    for i in range(n):
+        word = "good" if i in good else str(rng.choice(directions))
+        magnitude = 0.0 if i in good else float(rng.uniform(magnitude_min, magnitude_max))
+        side = str(rng.choice(("left", "right"))) if arm == "both" else arm
+        side = "both" if i in good else side  # `good` names no arm
+        specs.append(
+            EpisodeSpec(
+                episode_index=i,
+                source_episode=i // episodes_per_demo,
+                word=word,
+                magnitude=magnitude,
+                arm=side,
+                start_phase=start_phase,
+                start_step=first_step,
+                seed=int(rng.integers(2**31)),
+            )
+        )
+    return specs
+
+
+def action_chunks(actions: np.ndarray, chunk_size: int) -> np.ndarray:
+    """(T, chunk_size, D): the chunk starting at each t, padded by repeating the last action."""
+    t_len = len(actions)
+    idx = np.minimum(np.arange(t_len)[:, None] + np.arange(chunk_size)[None, :], t_len - 1)
+    return actions[idx]
+
+
+def perceived(env_state: np.ndarray, task: str, spec: EpisodeSpec) -> np.ndarray:
+    """The object pose(s) as a perception failure would report them: the arm's target moved by the offset.
+
+    The target is the object the arm grasps (transfer: the cube; insertion: left = socket, right = peg),
+    translated by the offset and rotated about the world axes by its rotation, from the start step on.
+    """
+    out = np.array(env_state, dtype=np.float64, copy=True)
+    base = 7 if (task == INSERTION and spec.arm == "left") else 0
+    offset = spec.offset
+    rot = rotation_from_rpy(*offset[3:])
+    for t in range(spec.start_step, len(out)):
+        out[t, base : base + 3] += offset[:3]
+        out[t, base + 3 : base + 7] = (rot @ mink.SO3(out[t, base + 3 : base + 7]).normalize()).wxyz
+    return out

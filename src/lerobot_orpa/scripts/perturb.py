@@ -1,0 +1,203 @@
+"""lerobot-orpa-perturb: demos -> a corrective LeRobotDataset of perturbed episodes with feedback labels.
+
+    lerobot-orpa-perturb --source.repo_id=local/demos --source.root=data/demos \
+        --repo_id=local/corrective --root=data/corrective --episodes_per_demo=4 --mode=resim
+
+See docs/perturb.md for the flags, the frame layout and the time alignment.
+"""
+
+import concurrent.futures as cf
+import multiprocessing
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from lerobot.configs import parser
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from tqdm import tqdm
+
+from lerobot_orpa.data.corrective import camera_size, features, staged_root, write_episode, write_records
+from lerobot_orpa.data.execution import Job, run
+from lerobot_orpa.data.perturbation import ARM_CHOICES, MODES, sample_specs, start_step
+from lerobot_orpa.data.source import DemoSource
+from lerobot_orpa.feedback import DIRECTIONS, TRANSLATIONS
+from lerobot_orpa.sim.aloha_sim import RENDER_QUALITIES
+
+
+@dataclass
+class SourceConfig:
+    repo_id: str = ""
+    root: str | None = None
+
+
+@dataclass
+class PerturbConfig:
+    source: SourceConfig = field(default_factory=SourceConfig)
+    repo_id: str = ""
+    root: str | None = None
+    # Feedback words to sample from (lerobot_orpa.feedback.DIRECTIONS); default the six translations.
+    directions: list[str] = field(default_factory=lambda: list(TRANSLATIONS))
+    # Offset size, uniform in [min, max]: metres for translations, radians for rotations.
+    magnitude_min: float = 0.02
+    magnitude_max: float = 0.05
+    arm: str = "both"  # left | right | both (a random arm per episode)
+    start_phase: str = "start"  # "start" or a phase name of lerobot_orpa.sim.PHASES[task]
+    good_fraction: float = 0.1  # share of unperturbed episodes, labelled `good`
+    episodes_per_demo: int = 1
+    seed: int = 0
+    num_workers: int = 0  # processes that compute episodes; 0 = in the main process
+    mode: str = "resim"  # resim (action + observation) | kinematic (action only, any ALOHA dataset)
+    chunk_size: int = 100  # length of observation.perturbed_action
+    perceived_env_state: bool = False  # resim: write the displaced target as observation.environment_state
+    images: bool = True  # keep the source's cameras (resim re-renders them; kinematic copies them)
+    render_quality: str = "fast"  # resim rendering: fast | faithful (match the source's recording)
+    task: str | None = None  # sim task; inferred from the source when omitted
+    overwrite: bool = False
+    push_to_hub: bool = False
+    hub_repo_id: str | None = None  # defaults to repo_id
+
+
+def validate(cfg: PerturbConfig) -> None:
+    """Raise ValueError naming the flag for every input that cannot be right before touching data."""
+    if not cfg.source.repo_id:
+        raise ValueError("--source.repo_id is required: the demo dataset to perturb")
+    if not cfg.repo_id:
+        raise ValueError("--repo_id is required: the name of the corrective dataset to write")
+    if cfg.root is None:
+        raise ValueError("--root is required: the folder to write the corrective dataset to")
+    if cfg.mode not in MODES:
+        raise ValueError(f"unknown --mode={cfg.mode!r}; use one of {list(MODES)}")
+    if not cfg.directions:
+        raise ValueError(f"--directions is empty; give some of {list(DIRECTIONS)}")
+    unknown = [d for d in cfg.directions if d not in DIRECTIONS]
+    if unknown:
+        raise ValueError(f"unknown --directions {unknown}; use words of {list(DIRECTIONS)}")
+    if cfg.magnitude_min < 0 or cfg.magnitude_max < 0:
+        raise ValueError(
+            f"--magnitude_min={cfg.magnitude_min} / --magnitude_max={cfg.magnitude_max} must be >= 0 "
+            "(the direction word carries the sign)"
+        )
+    if cfg.magnitude_min > cfg.magnitude_max:
+        raise ValueError(f"--magnitude_min={cfg.magnitude_min} is above --magnitude_max={cfg.magnitude_max}; swap them")
+    if cfg.arm not in ARM_CHOICES:
+        raise ValueError(f"unknown --arm={cfg.arm!r}; use one of {list(ARM_CHOICES)}")
+    if not 0.0 <= cfg.good_fraction <= 1.0:
+        raise ValueError(f"--good_fraction={cfg.good_fraction} must be in [0, 1]")
+    if cfg.episodes_per_demo < 1:
+        raise ValueError(f"--episodes_per_demo={cfg.episodes_per_demo} must be >= 1")
+    if cfg.num_workers < 0:
+        raise ValueError(f"--num_workers={cfg.num_workers} must be >= 0")
+    if cfg.chunk_size < 1:
+        raise ValueError(f"--chunk_size={cfg.chunk_size} must be >= 1")
+    if cfg.perceived_env_state and cfg.mode != "resim":
+        raise ValueError("--perceived_env_state=true needs --mode=resim (kinematic mode copies observations)")
+    if cfg.render_quality not in RENDER_QUALITIES:
+        raise ValueError(f"unknown --render_quality={cfg.render_quality!r}; use one of {list(RENDER_QUALITIES)}")
+    if Path(cfg.root).exists() and not cfg.overwrite:
+        raise FileExistsError(f"--root={cfg.root} already exists; pass --overwrite=true to replace it or pick another --root")
+
+
+def _ordered(jobs, num_workers: int):
+    """Executions in job order; at most 2 per worker computed ahead of the writer (bounds scratch disk)."""
+    if num_workers == 0:
+        yield from map(run, jobs)
+        return
+    ctx = multiprocessing.get_context("spawn")  # no fork of a process holding torch threads / GL state
+    with cf.ProcessPoolExecutor(num_workers, mp_context=ctx) as pool:
+        pending: deque = deque()
+        jobs = iter(jobs)
+        for job in jobs:
+            pending.append(pool.submit(run, job))
+            if len(pending) >= 2 * num_workers:
+                break
+        while pending:
+            yield pending.popleft().result()
+            for job in jobs:
+                pending.append(pool.submit(run, job))
+                break
+
+
+def perturb(cfg: PerturbConfig) -> Path:
+    """Write the corrective dataset at cfg.root; returns root. Raises ValueError for bad input."""
+    validate(cfg)
+    source = DemoSource(cfg.source.repo_id, cfg.source.root, cfg.mode, cfg.task)
+    task = source.task
+    if cfg.mode == "resim" and task is None:
+        raise ValueError("--mode=resim needs the sim task and it could not be inferred from the source; pass --task")
+    first = start_step(task, cfg.start_phase)
+    specs = sample_specs(
+        source.num_episodes, cfg.episodes_per_demo, cfg.directions, cfg.magnitude_min, cfg.magnitude_max,
+        cfg.arm, cfg.start_phase, first, cfg.good_fraction, cfg.seed,
+    )
+    cameras = source.camera_keys if cfg.images else []
+    sizes = {camera_size(source, key) for key in cameras}
+    if len(sizes) > 1:
+        raise ValueError(f"the source's cameras have different sizes {sizes}; pass --images=false")
+    height, width = sizes.pop() if sizes else (480, 640)
+    env_dim = None
+    if cfg.mode == "resim":
+        env_dim = len(source.episode(0).object_pose)
+    elif source.episode(0).env_state is not None:
+        env_dim = source.episode(0).env_state.shape[1]
+
+    root = Path(cfg.root)
+    start = time.perf_counter()
+    with staged_root(root, cfg.overwrite) as (staging, scratch):
+        dataset = LeRobotDataset.create(
+            cfg.repo_id, source.fps, features(source, cfg.chunk_size, cameras, env_dim), root=staging,
+            robot_type=source.dataset.meta.robot_type, use_videos=bool(source.dataset.meta.video_keys),
+        )
+        jobs = (
+            Job(
+                spec=spec, mode=cfg.mode, task=task, reference=source.episode(spec.source_episode).action,
+                object_pose=source.episode(spec.source_episode).object_pose,
+                cameras=tuple(k.removeprefix("observation.images.") for k in cameras) if cfg.mode == "resim" else (),
+                height=height, width=width, render_quality=cfg.render_quality, image_dir=scratch,
+            )
+            for spec in specs
+        )
+        records = []
+        for spec, execution in tqdm(zip(specs, _ordered(jobs, cfg.num_workers)), total=len(specs), desc="perturb"):
+            episode = source.episode(spec.source_episode)
+            write_episode(dataset, source, episode, spec, execution, cfg.chunk_size, cameras, task,
+                          cfg.perceived_env_state)
+            records.append({
+                **spec.record(), "mode": cfg.mode, "task": task, "perceived_env_state": cfg.perceived_env_state,
+                "source_repo_id": cfg.source.repo_id, "source_episode_index": episode.index,
+                "source_seed": episode.record.get("seed"),
+                "object_pose": None if episode.object_pose is None else episode.object_pose.tolist(),
+            })
+        dataset.finalize()
+        write_records(staging, records)
+    elapsed = time.perf_counter() - start
+    print(f"wrote {len(specs)} corrective episodes to {root} in {elapsed:.1f} s ({len(specs) / elapsed:.2f} episodes/s)")
+    if cfg.push_to_hub:
+        push(root, cfg.hub_repo_id or cfg.repo_id)
+    return root
+
+
+def push(root: Path, repo_id: str) -> None:
+    try:
+        LeRobotDataset(repo_id, root=root).push_to_hub()
+    except Exception as e:  # offline, no token, or a Hub error: the local dataset is complete either way
+        raise RuntimeError(
+            f"--push_to_hub=true failed for {repo_id!r} ({type(e).__name__}: {e}); the local dataset at {root} is "
+            "complete and loadable; check the network / `huggingface-cli login` and push it later"
+        ) from e
+
+
+@parser.wrap()
+def _cli(cfg: PerturbConfig) -> Path:
+    return perturb(cfg)
+
+
+def main() -> None:
+    try:
+        _cli()
+    except (ValueError, FileExistsError, RuntimeError) as e:  # SourceError, KinematicsError, FeedbackError too
+        raise SystemExit(f"lerobot-orpa-perturb: error: {e}") from e
+
+
+if __name__ == "__main__":
+    main()
