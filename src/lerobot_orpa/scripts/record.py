@@ -205,7 +205,9 @@ def record(cfg: OrpaRecordConfig) -> Path:
             teleop.disconnect()
         if cfg.display_data:
             shutdown_visualization(cfg.display_mode)
-        if not completed:
+        if not completed and dataset.num_episodes == 0:
+            shutil.rmtree(partial, ignore_errors=True)
+        elif not completed:
             logger.error("recording failed; the episodes saved so far are in %s (not moved to %s)", partial, target)
 
     if dataset.num_episodes == 0:

@@ -1,0 +1,133 @@
+"""lerobot-orpa-record end to end: scripted teleop + scripted feedback on aloha_sim, in subprocess."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from lerobot.datasets import LeRobotDataset
+
+from factories import make_tiny_act
+from lerobot_orpa.feedback import FEEDBACK_ARM, FEEDBACK_TOKEN, FEEDBACK_VECTOR, TOKEN_ID
+from lerobot_orpa.robots.aloha_sim import ACTION_KEYS, episode_object_pose
+
+pytestmark = pytest.mark.slow
+
+BIN = Path(sys.executable).parent
+ENV = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl", "WANDB_MODE": "disabled", "DISPLAY": ""}
+EVENTS = [
+    {"episode": 0, "step": 5, "token": "too_left", "magnitude": 0.02, "arm": "left"},
+    {"episode": 0, "step": 12, "key": "a"},  # the same word again: one 1 cm step more
+    {"episode": 0, "step": 20, "key": "2"},  # now about the right arm
+    {"episode": 0, "step": 24, "key": "n"},  # lerobot's "next episode" key ends episode 0 after this frame
+    {"episode": 1, "step": 3, "token": "good"},
+    {"episode": 1, "step": 8, "key": "space"},
+]
+
+
+def expected(episode: int, frame: int) -> tuple[str, list[float], int]:
+    if episode == 0:
+        if frame < 5:
+            return "none", [0.0] * 6, 0
+        dx = -0.02 if frame < 12 else -0.03
+        return "too_left", [dx, 0, 0, 0, 0, 0], 1 if frame < 20 else 2
+    if 3 <= frame < 8:
+        return "good", [0.0] * 6, 0
+    return "none", [0.0] * 6, 0
+
+
+def record(tmp_path: Path, *extra: str) -> subprocess.CompletedProcess:
+    events = tmp_path / "events.jsonl"
+    events.write_text("\n".join(json.dumps(e) for e in EVENTS))
+    args = [
+        str(BIN / "lerobot-orpa-record"),
+        "--robot.type=aloha_sim",
+        "--robot.cameras=[top]",
+        "--robot.camera_height=24",
+        "--robot.camera_width=32",
+        "--robot.seed=7",
+        "--teleop.type=aloha_sim_scripted",
+        "--feedback.type=scripted",
+        f"--feedback.path={events}",
+        "--dataset.repo_id=local/orpa_feedback",
+        f"--dataset.root={tmp_path / 'ds'}",
+        "--dataset.fps=50",
+        "--dataset.num_episodes=2",
+        "--dataset.episode_time_s=2",
+        "--dataset.reset_time_s=0",
+        "--dataset.video=false",
+        "--dataset.push_to_hub=false",
+        "--dataset.single_task=transfer the cube",
+        "--play_sounds=false",
+        "--display_data=false",
+        *extra,
+    ]
+    return subprocess.run(args, env=ENV, capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("record")
+    proc = record(tmp)
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    return tmp / "ds"
+
+
+def test_every_frame_carries_the_feedback_in_force_at_its_step(recorded):
+    ds = LeRobotDataset("local/orpa_feedback", root=recorded)
+    assert ds.num_episodes == 2
+    for key, dtype in ((FEEDBACK_TOKEN, "int64"), (FEEDBACK_VECTOR, "float32"), (FEEDBACK_ARM, "int64")):
+        assert ds.features[key]["dtype"] == dtype
+    episodes = np.asarray(ds.hf_dataset["episode_index"])
+    frames = np.asarray(ds.hf_dataset["frame_index"])
+    tokens = np.asarray(ds.hf_dataset[FEEDBACK_TOKEN]).reshape(-1)
+    vectors = np.asarray(ds.hf_dataset[FEEDBACK_VECTOR])
+    arms = np.asarray(ds.hf_dataset[FEEDBACK_ARM]).reshape(-1)
+    assert (episodes == 0).sum() == 25  # the scripted `n` key at step 24 ended it
+    assert (episodes == 1).sum() >= 10
+    for i in range(len(tokens)):
+        token, vector, arm = expected(int(episodes[i]), int(frames[i]))
+        assert tokens[i] == TOKEN_ID[token], (episodes[i], frames[i])
+        np.testing.assert_allclose(vectors[i], vector, atol=1e-6)
+        assert arms[i] == arm
+
+
+def test_everything_lerobot_record_writes_is_there_and_episodes_follow_the_seed(recorded):
+    ds = LeRobotDataset("local/orpa_feedback", root=recorded)
+    assert ds.features["action"]["names"] == list(ACTION_KEYS)
+    assert ds.features["observation.state"]["shape"] == (14,)
+    assert ds.features["observation.images.top"]["shape"] == (24, 32, 3)
+    assert ds.meta.robot_type == "aloha_sim"
+    for episode in (0, 1):
+        first = ds[int(ds.meta.episodes["dataset_from_index"][episode])]
+        np.testing.assert_allclose(
+            first["observation.environment_state"].numpy(), episode_object_pose("AlohaTransferCube-v0", 7, episode),
+            atol=1e-5,
+        )
+        assert first["task"] == "transfer the cube"
+    assert not list(recorded.parent.glob(".ds.partial-*"))
+
+
+def test_a_failed_session_leaves_no_dataset(tmp_path):
+    proc = record(tmp_path, f"--feedback.path={tmp_path / 'missing.jsonl'}")
+    assert proc.returncode != 0 and "--feedback.path" in proc.stderr
+    assert not (tmp_path / "ds").exists() and not list(tmp_path.glob(".ds.partial-*"))
+
+
+def test_the_recorded_dataset_trains_act_orpa(recorded, tmp_path):
+    base = make_tiny_act(tmp_path / "act", image_shape=(3, 24, 32), env_dim=7)
+    out = tmp_path / "train"
+    proc = subprocess.run(
+        [
+            str(BIN / "lerobot-train"), "--policy.type=act_orpa", f"--policy.base_policy_path={base}",
+            "--dataset.repo_id=local/orpa_feedback", f"--dataset.root={recorded}", "--policy.push_to_hub=false",
+            f"--output_dir={out}", "--policy.device=cpu", "--steps=2", "--batch_size=2", "--num_workers=0",
+            "--save_freq=2", "--log_freq=1",
+        ],
+        env=ENV, capture_output=True, text=True, timeout=900, cwd=tmp_path,
+    )
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    assert (out / "checkpoints" / "last" / "pretrained_model" / "model.safetensors").is_file()
