@@ -19,6 +19,7 @@ from torch import Tensor
 from lerobot_orpa.feedback import ARMS, DIRECTIONS, VOCAB
 from lerobot_orpa.kinematics import AlohaKinematics, KinematicsError
 from lerobot_orpa.policies.act_ik.configuration_act_ik import ActIkConfig
+from lerobot_orpa.policies.act_ik.processor_act_ik import make_act_ik_pre_post_processors  # noqa: F401  (registers its steps)
 from lerobot_orpa.policies.act_orpa.modeling_act_orpa import read_feedback
 from lerobot_orpa.policies.frozen_base import FrozenACT, build_act
 

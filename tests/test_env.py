@@ -1,0 +1,238 @@
+"""The aloha_orpa env: gymnasium's checker, seeding, the failure conditions, the simulated operator,
+and feedback reaching select_action through real lerobot-eval (sync and async vector envs)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import lerobot_orpa  # noqa: F401  (registers the env)
+from lerobot_orpa.envs import AlohaOrpaEnv
+from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
+from lerobot_orpa.envs.failure import FailureConfig, draw_episode
+from lerobot_orpa.envs.operator import OperatorConfig
+from lerobot_orpa.feedback import DIRECTIONS, ROTATIONS, TOKEN_ID, TRANSLATIONS
+from lerobot_orpa.sim import scripted_trajectory
+from lerobot_orpa.sim.tasks import _RANGES
+
+TRANSFER, INSERTION = "AlohaTransferCube-v0", "AlohaInsertion-v0"
+SMALL = {"observation_height": 48, "observation_width": 64}
+
+
+def make(condition="none", task=TRANSFER, obs_type="state", operator=None, **failure):
+    return AlohaOrpaGymEnv(
+        task=task, obs_type=obs_type, failure=FailureConfig(condition=condition, **failure), operator=operator, **SMALL
+    )
+
+
+@pytest.mark.parametrize(
+    "condition,task,obs_type",
+    [
+        ("none", TRANSFER, "state"),
+        ("action_offset", TRANSFER, "state"),
+        ("perception_offset", TRANSFER, "state"),
+        ("object_shift", TRANSFER, "pixels_agent_pos"),
+    ],
+)
+def test_check_env_passes(condition, task, obs_type):
+    env = gym.make(f"gym_aloha_orpa/{task}", obs_type=obs_type, failure={"condition": condition}, **SMALL)
+    check_env(env.unwrapped)
+    obs, _ = env.reset(seed=0)
+    assert set(obs) >= {"agent_pos", "feedback.token", "feedback.vector", "feedback.arm"}
+    assert ("environment_state" in obs) == (obs_type == "state")
+    assert ("pixels" in obs) == (obs_type != "state")
+    frame = env.render()
+    assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8
+
+
+def test_same_seed_same_episode_and_object_shared_across_conditions():
+    cfg = FailureConfig(condition="action_offset", directions=list(TRANSLATIONS), arm="any", seed=3)
+    a, b = draw_episode(cfg, INSERTION, 11), draw_episode(cfg, INSERTION, 11)
+    assert (a.direction, a.magnitude, a.arm) == (b.direction, b.magnitude, b.arm)
+    np.testing.assert_array_equal(a.object_pose, b.object_pose)
+    drawn = {(e.direction, round(e.magnitude, 6), e.arm) for e in (draw_episode(cfg, INSERTION, s) for s in range(20))}
+    assert len(drawn) > 10  # parameters vary with the seed
+    none = draw_episode(FailureConfig(), INSERTION, 11)
+    np.testing.assert_array_equal(none.object_pose, a.object_pose)  # paired across conditions
+    assert 0.02 <= a.magnitude <= 0.03
+
+    env1, env2 = make("perception_offset", directions=["too_far"]), make("perception_offset", directions=["too_far"])
+    o1, _ = env1.reset(seed=4)
+    o2, _ = env2.reset(seed=4)
+    action = np.r_[o1["agent_pos"][:7], o1["agent_pos"][7:]]
+    for _ in range(5):
+        o1, *_ = env1.step(action)
+        o2, *_ = env2.step(action)
+    for key in o1:
+        np.testing.assert_array_equal(o1[key], o2[key])
+
+
+def test_perception_offset_displaces_only_the_observation():
+    env = make("perception_offset", task=INSERTION, directions=["too_left"], arm="left", magnitude_min=0.03, magnitude_max=0.03)
+    obs, _ = env.reset(seed=2)
+    true = env._sim.env_state()
+    np.testing.assert_allclose(obs["environment_state"][7:10] - true[7:10], [-0.03, 0, 0], atol=1e-12)  # socket
+    np.testing.assert_array_equal(obs["environment_state"][:7], true[:7])  # the peg is the right arm's
+    np.testing.assert_array_equal(true, env.episode.object_pose)
+
+
+@pytest.mark.parametrize("direction", ["too_left", "too_right", "too_far", "too_close"])
+def test_object_shift_starts_outside_the_demo_range(direction):
+    ep = draw_episode(FailureConfig(condition="object_shift", directions=[direction], arm="right"), INSERTION, 5)
+    (x_lo, x_hi), (y_lo, y_hi), _ = _RANGES["peg"]
+    x, y = ep.object_pose[:2]
+    axis, sign = int(np.flatnonzero(DIRECTIONS[direction][:3])[0]), DIRECTIONS[direction][:3].sum()
+    edge = {(0, 1): x_hi, (0, -1): x_lo, (1, 1): y_hi, (1, -1): y_lo}[axis, sign]
+    assert (x, y)[axis] == pytest.approx(edge + sign * ep.magnitude)
+    assert not (x_lo <= x <= x_hi and y_lo <= y <= y_hi)
+
+
+def test_bad_configs_name_the_flag():
+    with pytest.raises(ValueError, match="env.failure.condition"):
+        FailureConfig(condition="sideways")
+    with pytest.raises(ValueError, match="env.failure.directions"):
+        FailureConfig(directions=["too_sideways"])
+    with pytest.raises(ValueError, match="env.failure.directions"):
+        FailureConfig(condition="object_shift", directions=["too_high"])
+    with pytest.raises(ValueError, match="magnitude_min"):
+        FailureConfig(magnitude_min=0.05, magnitude_max=0.01)
+    with pytest.raises(ValueError, match="env.operator.mode"):
+        OperatorConfig(mode="telepathic")
+    with pytest.raises(ValueError, match="obs_type=state"):
+        AlohaOrpaEnv(obs_type="pixels_agent_pos", failure=FailureConfig(condition="perception_offset"))
+    with pytest.raises(ValueError, match="env.task"):
+        AlohaOrpaEnv(task="AlohaJuggle-v0")
+
+
+def _run_scripted(env, seed, steps):
+    """Executes the episode's own scripted demo; returns the (step, token, vector, arm) of each change."""
+    obs, _ = env.reset(seed=seed)
+    actions = scripted_trajectory(env.task, env.episode.object_pose)
+    changes, last = [], 0
+    for t, a in enumerate(actions[:steps], start=1):
+        obs, *_ = env.step(a)
+        if int(obs["feedback.token"][0]) != last:
+            last = int(obs["feedback.token"][0])
+            changes.append((t, last, obs["feedback.vector"].copy(), int(obs["feedback.arm"][0])))
+    return changes
+
+
+def test_operator_names_the_injected_direction_and_stays_silent_without_failure():
+    """A perfectly executed demo + an action_offset: the operator's word is the offset's own word."""
+    env = make("none", operator=OperatorConfig(mode="continuous", delay_steps=3))
+    env.reset(seed=1)
+    judge = None
+    assert _run_scripted(env, seed=1, steps=160) == []  # `none`: silent
+    for word in (*TRANSLATIONS, *ROTATIONS):
+        size = 0.15 if word in ROTATIONS else 0.025
+        env.failure = FailureConfig(condition="action_offset", directions=[word], arm="right",
+                                    magnitude_min=size, magnitude_max=size)
+        changes = _run_scripted(env, seed=1, steps=env.operator.judge_step + 4 if judge else 160)
+        judge = env.operator.judge_step
+        assert len(changes) == 1, (word, changes)
+        step, token, vector, arm = changes[0]
+        assert (token, arm) == (TOKEN_ID[word], 2), word
+        assert step == judge + 3  # spoken delay_steps after the judging moment
+        expected = DIRECTIONS[word] * size
+        # within the fault's IK accuracy (3 mm, 0.03 rad) and tracking
+        np.testing.assert_allclose(vector[:3], expected[:3], atol=0.006, err_msg=word)
+        np.testing.assert_allclose(vector[3:], expected[3:], atol=0.035, err_msg=word)
+
+
+def test_operator_discrete_mode_noise_and_repeat():
+    op = OperatorConfig(mode="discrete", repeat_every=5, noise_std=0.001)
+    env = make("action_offset", directions=["too_close"], arm="right", operator=op)
+    changes = _run_scripted(env, seed=1, steps=160)
+    assert [c[1] for c in changes] == [TOKEN_ID["too_close"]]
+    np.testing.assert_array_equal(changes[0][2], np.zeros(6))  # discrete: no vector
+    assert env.operator.n_feedback > 1  # restated while the error persisted, until the grasp
+
+
+def test_render_overlays_the_feedback():
+    env = make("action_offset", directions=["too_left"], arm="right")
+    env.reset(seed=1)
+    before = env.render()
+    _run_scripted(env, seed=1, steps=env.operator.judge_step + 1)
+    after = env.render()
+    assert env.operator.feedback.token == "too_left"
+    yellow = lambda f: int(((f[..., 0] > 200) & (f[..., 1] > 200) & (f[..., 2] < 80)).sum())  # noqa: E731
+    assert yellow(before) > 0 and yellow(after) != yellow(before)
+
+
+def test_make_policy_from_the_env_features():
+    from lerobot.policies.act.configuration_act import ACTConfig
+    from lerobot.policies.factory import make_policy
+
+    policy = make_policy(ACTConfig(device="cpu", pretrained_backbone_weights=None), env_cfg=AlohaOrpaEnv(task=INSERTION))
+    assert policy.config.input_features["observation.environment_state"].shape == (14,)
+    assert policy.config.input_features["observation.state"].shape == (14,)
+    assert AlohaOrpaEnv(obs_type="pixels_agent_pos").features["pixels/top"].shape == (480, 640, 3)
+
+
+SPY = textwrap.dedent(
+    """
+    import json, sys
+    if __name__ == "__main__":  # forkserver workers re-import this file
+        import lerobot_orpa.policies.act_ik.modeling_act_ik as m
+        log = open(sys.argv.pop(1), "w")
+        select = m.ActIkPolicy.select_action
+        def spy(self, batch):
+            log.write(json.dumps({k: batch[k].tolist() for k in batch if "feedback" in k}) + "\\n")
+            return select(self, batch)
+        m.ActIkPolicy.select_action = spy
+        from lerobot.scripts.lerobot_eval import main
+        main()
+    """
+)
+
+
+@pytest.fixture(scope="module")
+def act_ik_checkpoint(tmp_path_factory):
+    from factories import make_tiny_act
+
+    from lerobot_orpa.policies.act_ik.make_checkpoint import MakeCheckpointConfig, make_checkpoint
+
+    root = tmp_path_factory.mktemp("ckpt")
+    return make_checkpoint(MakeCheckpointConfig(base=str(make_tiny_act(root / "act")), out=str(root / "act_ik")))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("use_async", ["false", "true"])
+def test_feedback_reaches_select_action_through_lerobot_eval(act_ik_checkpoint, tmp_path, use_async):
+    spy, log = tmp_path / "spy.py", tmp_path / "batches.jsonl"
+    spy.write_text(SPY)
+    cmd = [
+        sys.executable, str(spy), str(log), f"--policy.path={act_ik_checkpoint}", "--policy.device=cpu",
+        "--env.type=aloha_orpa", f"--env.task={TRANSFER}", "--env.failure.condition=action_offset",
+        "--env.failure.directions=[too_left]", "--env.failure.magnitude_min=0.02", "--env.failure.magnitude_max=0.03",
+        "--env.failure.arm=right", "--env.failure.seed=0", "--env.operator.mode=discrete",
+        "--env.episode_length=115", "--env.observation_height=32", "--env.observation_width=48",
+        "--eval.n_episodes=2", "--eval.batch_size=2", f"--eval.use_async_envs={use_async}",
+        f"--output_dir={tmp_path / 'eval'}",
+    ]
+    env = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl"}
+    result = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=900)
+    assert result.returncode == 0, result.stderr[-3000:]
+    info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
+    assert info["overall"]["n_episodes"] == 2
+    batches = [json.loads(line) for line in log.read_text().splitlines()]
+    assert len(batches) == 115
+    tokens = np.array([b["observation.feedback.token"] for b in batches])[..., 0]  # (steps, envs)
+    arms = np.array([b["observation.feedback.arm"] for b in batches])[..., 0]
+    assert tokens.shape == (115, 2) and (tokens[0] == 0).all()
+    # The operator speaks once, on every env, and the word is latched in every later batch.
+    spoken = tokens[-1]
+    assert (spoken != 0).all() and (arms[-1] == 2).all()
+    first = (tokens != 0).argmax(axis=0)
+    for e in range(2):
+        assert (tokens[first[e]:, e] == spoken[e]).all() and (tokens[: first[e], e] == 0).all()
+    assert np.array(batches[-1]["observation.feedback.vector"]).shape == (2, 6)
