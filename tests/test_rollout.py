@@ -1,0 +1,142 @@
+"""lerobot-orpa-rollout on aloha_sim: feedback changes the very next action, and only by the clamped
+residual; no feedback and a failed device leave plain ACT."""
+
+import json
+import logging
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import draccus
+import numpy as np
+import pytest
+import torch
+from lerobot.configs.parser import filter_path_args
+from lerobot.datasets import LeRobotDataset
+from lerobot.policies.act.modeling_act import ACTPolicy
+from lerobot.policies.factory import make_pre_post_processors
+
+from factories import make_tiny_act
+from lerobot_orpa.devices import MagnitudeSteps, parse_events
+from lerobot_orpa.devices.scripted import ScriptedFeedbackDevice
+from lerobot_orpa.feedback import FEEDBACK_TOKEN, TOKEN_ID
+from lerobot_orpa.policies.act_orpa.configuration_act_orpa import ActOrpaConfig
+from lerobot_orpa.policies.act_orpa.modeling_act_orpa import ActOrpaPolicy
+from lerobot_orpa.policies.act_orpa.processor_act_orpa import make_act_orpa_pre_post_processors
+from lerobot_orpa.policies.frozen_base import act_config_from_dict
+from lerobot_orpa.scripts.rollout import OrpaRolloutConfig, run_rollout
+
+pytestmark = pytest.mark.slow
+
+BIN = Path(sys.executable).parent
+ENV = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl", "DISPLAY": ""}
+CLAMP = 0.05
+FEEDBACK_STEP = 10
+
+
+@pytest.fixture(scope="module")
+def checkpoints(tmp_path_factory):
+    """A tiny base ACT (state + object pose) and an act_orpa on it whose updater gives large residuals."""
+    root = tmp_path_factory.mktemp("ckpt")
+    base = make_tiny_act(root / "act", env_dim=7)
+    cfg = ActOrpaConfig(base_policy_path=str(base), device="cpu", residual_clamp=[CLAMP])
+    base_cfg = act_config_from_dict(cfg.base_config)
+    cfg.input_features, cfg.output_features = dict(base_cfg.input_features), dict(base_cfg.output_features)
+    policy = ActOrpaPolicy(cfg)
+    gen = torch.Generator().manual_seed(1)
+    with torch.no_grad():  # an untrained updater outputs zero; make the residual visible (and clamped)
+        policy.updater.head.weight.copy_(torch.randn(policy.updater.head.weight.shape, generator=gen))
+        policy.updater.head.bias.copy_(torch.randn(policy.updater.head.bias.shape, generator=gen))
+    pre, post = make_act_orpa_pre_post_processors(cfg)
+    for part in (policy, pre, post):
+        part.save_pretrained(root / "orpa")
+    return base, root / "orpa"
+
+
+def rollout_args(orpa: Path, root: Path) -> list[str]:
+    return [
+        f"--policy.path={orpa}",
+        "--robot.type=aloha_sim",
+        "--robot.cameras=[]",
+        "--robot.seed=2",
+        "--strategy.type=episodic",
+        "--dataset.repo_id=local/rollout_orpa",
+        f"--dataset.root={root}",
+        "--dataset.fps=50",
+        "--dataset.num_episodes=1",
+        "--dataset.episode_time_s=2",
+        "--dataset.video=false",
+        "--dataset.push_to_hub=false",
+        "--dataset.single_task=transfer",
+        "--fps=50",
+        "--device=cpu",
+        "--play_sounds=false",
+        "--return_to_initial_position=false",
+    ]
+
+
+def base_actions(base: Path, ds: LeRobotDataset) -> np.ndarray:
+    """Plain ACT on the observations the rollout saw, frame by frame, as a rollout would run it."""
+    policy = ACTPolicy.from_pretrained(base).eval()
+    pre, post = make_pre_post_processors(policy.config, pretrained_path=str(base))
+    out = []
+    with torch.inference_mode():
+        for i in range(len(ds)):
+            frame = ds[i]
+            obs = {k: frame[k].unsqueeze(0) for k in ("observation.state", "observation.environment_state")}
+            out.append(post(policy.select_action(pre(obs)))[0].numpy())
+    return np.stack(out)
+
+
+def load(root: Path) -> tuple[LeRobotDataset, np.ndarray, np.ndarray]:
+    ds = LeRobotDataset("local/rollout_orpa", root=root)
+    return ds, np.asarray(ds.hf_dataset["action"]), np.asarray(ds.hf_dataset[FEEDBACK_TOKEN]).reshape(-1)
+
+
+def test_too_left_changes_the_next_action_by_the_clamped_residual(checkpoints, tmp_path):
+    base, orpa = checkpoints
+    events = tmp_path / "events.jsonl"
+    events.write_text(json.dumps({"step": FEEDBACK_STEP, "token": "too_left", "magnitude": 0.02, "arm": "left"}))
+    proc = subprocess.run(
+        [str(BIN / "lerobot-orpa-rollout"), *rollout_args(orpa, tmp_path / "ds"),
+         "--feedback.type=scripted", f"--feedback.path={events}"],
+        env=ENV, capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL,
+    )
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    assert "acted on at step 10: 0 actions missed it" in proc.stderr
+    ds, actions, tokens = load(tmp_path / "ds")
+    assert len(ds) > FEEDBACK_STEP + 5
+    assert (tokens[:FEEDBACK_STEP] == TOKEN_ID["none"]).all() and (tokens[FEEDBACK_STEP:] == TOKEN_ID["too_left"]).all()
+    plain = base_actions(base, ds)
+    np.testing.assert_array_equal(actions[:FEEDBACK_STEP], plain[:FEEDBACK_STEP])
+    diff = np.abs(actions[FEEDBACK_STEP:] - plain[FEEDBACK_STEP:])
+    assert (diff.max(axis=1) > 1e-4).all(), "every action from the feedback step on carries a residual"
+    assert diff.max() <= CLAMP + 1e-5 and diff.max() > CLAMP - 1e-4, "the residual is clamped, and the clamp binds"
+
+
+class BrokenDevice(ScriptedFeedbackDevice):
+    """Says too_left at step 5, then breaks at step 15 (a lost terminal, a crashed front end)."""
+
+    def _update(self, step):
+        if step >= 15:
+            raise OSError("input/output error")
+        super()._update(step)
+
+
+def test_a_device_failure_mid_run_falls_back_to_plain_act_and_is_logged(checkpoints, tmp_path, monkeypatch, caplog):
+    base, orpa = checkpoints
+    argv = rollout_args(orpa, tmp_path / "ds")
+    monkeypatch.setattr(sys, "argv", ["lerobot-orpa-rollout", *argv])
+    cfg = draccus.parse(OrpaRolloutConfig, args=filter_path_args(["policy"], argv))
+    device = BrokenDevice(events=parse_events('{"step": 5, "token": "too_left"}', "test", MagnitudeSteps()))
+    with caplog.at_level(logging.INFO):
+        engine = run_rollout(cfg, device=device)
+    assert device.failed and engine.step > 20
+    assert "operator feedback device failed (OSError: input/output error)" in caplog.text
+    ds, actions, tokens = load(tmp_path / "ds")
+    assert [int(t) for t in tokens[:20]] == [0] * 5 + [TOKEN_ID["too_left"]] * 10 + [0] * 5
+    plain = base_actions(base, ds)
+    np.testing.assert_array_equal(actions[:5], plain[:5])
+    assert np.abs(actions[5:15] - plain[5:15]).max() > 1e-4
+    np.testing.assert_array_equal(actions[15:], plain[15:])
