@@ -1,0 +1,127 @@
+"""act_ik: a word moves the grip point by the configured size the opposite way (FK of the actions); no
+feedback leaves ACT's actions bit-identical; make_checkpoint writes a checkpoint lerobot loads."""
+
+from __future__ import annotations
+
+import mink
+import numpy as np
+import pytest
+import torch
+from factories import make_tiny_act
+from lerobot.configs import PreTrainedConfig
+from lerobot.policies.act.modeling_act import ACTPolicy
+from lerobot.policies.factory import make_pre_post_processors
+
+import lerobot_orpa  # noqa: F401
+from lerobot_orpa.feedback import DIRECTIONS, FEEDBACK_ARM, FEEDBACK_TOKEN, FEEDBACK_VECTOR, TOKEN_ID
+from lerobot_orpa.kinematics import AlohaKinematics
+from lerobot_orpa.policies.act_ik.make_checkpoint import MakeCheckpointConfig, make_checkpoint
+from lerobot_orpa.policies.act_ik.modeling_act_ik import ActIkPolicy
+from lerobot_orpa.sim import sample_object_pose, scripted_trajectory
+
+
+@pytest.fixture(scope="module")
+def checkpoints(tmp_path_factory):
+    root = tmp_path_factory.mktemp("act_ik")
+    base = make_tiny_act(root / "act")
+    out = {"base": base}
+    for mode in ("discrete", "continuous"):
+        out[mode] = make_checkpoint(
+            MakeCheckpointConfig(base=str(base), out=str(root / mode), offset_size=0.02, rotation_size=0.1, feedback_mode=mode)
+        )
+    return out
+
+
+def load(path) -> ActIkPolicy:
+    return ActIkPolicy.from_pretrained(path, config=PreTrainedConfig.from_pretrained(path))
+
+
+@pytest.fixture(scope="module")
+def demo_action():
+    task = "AlohaTransferCube-v0"
+    return scripted_trajectory(task, sample_object_pose(task, np.random.default_rng(0)))[100]
+
+
+def corrected_joints(policy, joints, **feedback):
+    """Joint action after act_ik's correction of a given joint action (through the normalized space)."""
+    n = ((torch.as_tensor(joints).float() - policy.action_offset) / policy.action_scale)[None]
+    batch = {k: torch.as_tensor(v).float().reshape(1, -1) for k, v in feedback.items()}
+    out = policy.correct(n, batch)
+    return (policy.action_offset + policy.action_scale * out[0]).double().numpy(), out is n
+
+
+KIN = AlohaKinematics()
+
+
+@pytest.mark.parametrize("word", ["too_left", "too_right", "too_far", "too_close", "too_high", "too_low"])
+def test_a_word_moves_the_gripper_the_opposite_way_by_offset_size(checkpoints, demo_action, word):
+    policy = load(checkpoints["discrete"])
+    joints, _ = corrected_joints(policy, demo_action, **{FEEDBACK_TOKEN: TOKEN_ID[word], FEEDBACK_ARM: 1})
+    moved = KIN.fk(joints, "left")[0] - KIN.fk(demo_action, "left")[0]
+    np.testing.assert_allclose(moved, -DIRECTIONS[word][:3] * 0.02, atol=0.004)  # IK accuracy 3 mm
+    np.testing.assert_allclose(joints[7:], demo_action[7:], atol=1e-6)  # the other arm stays
+    assert joints[6] == pytest.approx(demo_action[6], abs=1e-6)  # and the gripper
+
+
+def test_rotation_word_turns_the_gripper_back(checkpoints, demo_action):
+    policy = load(checkpoints["discrete"])
+    joints, _ = corrected_joints(policy, demo_action, **{FEEDBACK_TOKEN: TOKEN_ID["too_cw"], FEEDBACK_ARM: 2})
+    q0, q1 = KIN.fk(demo_action, "right")[1], KIN.fk(joints, "right")[1]
+    turned = (mink.SO3(q1) @ mink.SO3(q0).inverse()).log()  # world-frame rotation vector
+    np.testing.assert_allclose(turned, [0, 0, 0.1], atol=0.035)  # too_cw -> turned counter-clockwise
+
+
+def test_continuous_moves_by_minus_the_vector_and_arm_0_moves_both(checkpoints, demo_action):
+    policy = load(checkpoints["continuous"])
+    vector = np.array([0.01, -0.015, 0.0, 0, 0, 0])
+    joints, _ = corrected_joints(
+        policy, demo_action, **{FEEDBACK_TOKEN: TOKEN_ID["too_right"], FEEDBACK_VECTOR: vector, FEEDBACK_ARM: 0}
+    )
+    for arm in ("left", "right"):
+        moved = KIN.fk(joints, arm)[0] - KIN.fk(demo_action, arm)[0]
+        np.testing.assert_allclose(moved, -vector[:3], atol=0.004)
+    _, untouched = corrected_joints(policy, demo_action, **{FEEDBACK_TOKEN: TOKEN_ID["too_right"], FEEDBACK_ARM: 1})
+    assert untouched  # continuous mode with no vector: nothing to move
+
+
+def test_no_feedback_or_good_is_bit_identical_to_the_base(checkpoints):
+    policy = load(checkpoints["discrete"])
+    base = ACTPolicy.from_pretrained(checkpoints["base"]).eval()
+    pre, _ = make_pre_post_processors(policy.config, pretrained_path=str(checkpoints["discrete"]))
+    base_pre, _ = make_pre_post_processors(base.config, pretrained_path=str(checkpoints["base"]))
+    policy.reset()
+    base.reset()
+    gen = torch.Generator().manual_seed(0)
+    for t in range(8):
+        obs = {"observation.state": torch.randn(1, 14, generator=gen) * 0.1,
+               "observation.environment_state": torch.rand(1, 7, generator=gen) * 0.2}
+        fb = {FEEDBACK_TOKEN: torch.tensor([[0.0 if t % 2 else 1.0]])}  # none / good
+        with torch.no_grad():
+            ours = policy.select_action(pre({**obs, **fb}))
+            theirs = base.select_action(base_pre(obs))
+        assert torch.equal(ours, theirs)
+
+
+def test_feedback_changes_the_next_action(checkpoints):
+    policy = load(checkpoints["discrete"])
+    pre, _ = make_pre_post_processors(policy.config, pretrained_path=str(checkpoints["discrete"]))
+    obs = {"observation.state": torch.zeros(1, 14), "observation.environment_state": torch.zeros(1, 7)}
+    policy.reset()
+    plain = policy.select_action(pre(obs))
+    policy.reset()
+    fed = policy.select_action(pre({**obs, FEEDBACK_TOKEN: torch.tensor([[2.0]]), FEEDBACK_ARM: torch.tensor([[1.0]])}))
+    assert not torch.equal(plain, fed)
+    assert torch.equal(plain[:, 7:], fed[:, 7:])  # only the left arm's joints change
+
+
+def test_make_checkpoint_writes_act_ik_and_refuses_to_overwrite(checkpoints, tmp_path):
+    config = PreTrainedConfig.from_pretrained(checkpoints["discrete"])
+    assert config.type == "act_ik" and config.offset_size == 0.02 and config.base_config["type"] == "act"
+    assert set(config.input_features) == {"observation.state", "observation.environment_state"}
+    (tmp_path / "taken").mkdir()
+    (tmp_path / "taken" / "file").write_text("x")
+    with pytest.raises(FileExistsError, match="--out"):
+        make_checkpoint(MakeCheckpointConfig(base=str(checkpoints["base"]), out=str(tmp_path / "taken")))
+    with pytest.raises(ValueError, match="policy.feedback_mode"):
+        make_checkpoint(MakeCheckpointConfig(base=str(checkpoints["base"]), out=str(tmp_path / "x"), feedback_mode="loud"))
+    assert not (tmp_path / "x").exists() and [p.name for p in tmp_path.iterdir()] == ["taken"]
