@@ -105,3 +105,16 @@ def test_failed_run_leaves_no_loadable_dataset(tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         sr.sim_record(_cfg(tmp_path))
     assert list(tmp_path.iterdir()) == []  # neither the dataset nor its staging folder remains
+
+
+@pytest.mark.parametrize("name", ["transfer_cube_state.json", "insertion_vision.json"])
+def test_example_configs_parse_and_validate(name, tmp_path):
+    import dataclasses
+    from pathlib import Path
+
+    import draccus
+
+    path = Path(__file__).parents[1] / "configs" / "sim_record" / name
+    cfg = draccus.parse(sr.SimRecordConfig, config_path=str(path), args=[])
+    sr.validate(dataclasses.replace(cfg, root=str(tmp_path / "out")))
+    assert cfg.task in sr.TASKS and cfg.num_episodes == 50

@@ -1,7 +1,7 @@
 """The shared sim API: gym-aloha's tasks without globals, scripted demos, and end-effector perturbations."""
 
 from lerobot_orpa.sim.aloha_sim import GRIP_OFFSET, AlohaSim
-from lerobot_orpa.sim.scripted import EPISODE_STEPS, PHASES, EEPerturbation, scripted_trajectory
+from lerobot_orpa.sim.scripted import EPISODE_STEPS, PHASES, EEPerturbation, replay, scripted_trajectory
 from lerobot_orpa.sim.tasks import INSERTION, TASKS, TRANSFER_CUBE, sample_object_pose
 
 __all__ = [
@@ -13,6 +13,7 @@ __all__ = [
     "PHASES",
     "TASKS",
     "TRANSFER_CUBE",
+    "replay",
     "sample_object_pose",
     "scripted_trajectory",
 ]
