@@ -236,3 +236,14 @@ def test_feedback_reaches_select_action_through_lerobot_eval(act_ik_checkpoint, 
     for e in range(2):
         assert (tokens[first[e]:, e] == spoken[e]).all() and (tokens[: first[e], e] == 0).all()
     assert np.array(batches[-1]["observation.feedback.vector"]).shape == (2, 6)
+
+
+@pytest.mark.parametrize("name", ["transfer_action_offset.json", "insertion_perception_offset.json"])
+def test_example_configs_parse(name):
+    import draccus
+    from lerobot.configs.eval import EvalPipelineConfig
+
+    path = Path(__file__).parents[1] / "configs" / "env" / name
+    cfg = draccus.parse(EvalPipelineConfig, config_path=str(path), args=["--env.failure.seed=7"])
+    assert isinstance(cfg.env, AlohaOrpaEnv) and cfg.env.failure.seed == 7
+    assert cfg.env.failure.condition == json.loads(path.read_text())["env"]["failure"]["condition"]
