@@ -40,7 +40,7 @@ def parse_event(obj: object, where: str, steps: MagnitudeSteps) -> FeedbackEvent
         raise ValueError(f"{where}: give exactly one of `key` (a keymap key) or `token` (a feedback word)")
     if "step" in obj and "t" in obj:
         raise ValueError(f"{where}: give `step` (control step) or `t` (seconds), not both")
-    for name, kind in (("episode", int), ("step", int)):
+    for name in ("episode", "step"):
         if name in obj and (not isinstance(obj[name], int) or obj[name] < 0):
             raise ValueError(f"{where}: `{name}` must be a non-negative integer, got {obj[name]!r}")
     if "t" in obj and (not isinstance(obj["t"], (int, float)) or obj["t"] < 0):
