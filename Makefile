@@ -1,0 +1,26 @@
+# The two entry points: `make demo` (the whole ORPA pipeline, state tier, CPU) and `make test`.
+# Both create .venv (Python 3.12, lerobot 0.6) on first use; later runs reuse it.
+
+# The first Python 3.12 that runs (a pyenv shim for a version not selected does not).
+PYTHON312 ?= $(shell for p in $$HOME/.pyenv/versions/3.12*/bin/python3.12 $$(command -v python3.12); do \
+	$$p -c 'import sys; assert sys.version_info[:2] == (3, 12)' 2>/dev/null && { echo $$p; break; }; done)
+VENV := .venv
+STAMP := $(VENV)/.installed
+
+.PHONY: demo test quick-demo
+
+$(STAMP): pyproject.toml
+	@test -n "$(PYTHON312)" || { echo "Python 3.12 not found: install it or pass PYTHON312=/path/to/python3.12"; exit 1; }
+	test -x $(VENV)/bin/python || $(PYTHON312) -m venv $(VENV)
+	$(VENV)/bin/pip install -q --upgrade pip
+	$(VENV)/bin/pip install -q -e '.[test]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(VENV)/bin/lerobot-orpa-pipeline
+
+quick-demo: $(STAMP)
+	$(VENV)/bin/lerobot-orpa-pipeline --quick=true
+
+test: $(STAMP)
+	MUJOCO_GL=egl HF_HUB_OFFLINE=1 $(VENV)/bin/python -m pytest -q
