@@ -19,6 +19,7 @@ from lerobot_orpa.kinematics.layout import ARM_JOINTS, ARMS, check_arm, check_ve
 # finger pads, the same point as lerobot_orpa.sim's gripper_pose (tests/test_kinematics.py checks they agree).
 GRIP_POINT = (0.13, 0.0, 0.0)
 MAX_STEP = 0.2  # rad per solver iteration
+DAMPING = 1e-6  # Levenberg-Marquardt; more makes convergence crawl near the wrist singularity
 MJCF = ASSETS_DIR / "bimanual_viperx_transfer_cube.xml"
 
 
@@ -41,7 +42,7 @@ def rotation_from_rpy(droll: float, dpitch: float, dyaw: float) -> mink.SO3:
 class AlohaKinematics:
     """FK/IK of the grip points in gym-aloha's world frame, on 14-d gym-aloha vectors."""
 
-    def __init__(self, pos_tolerance: float = 1e-4, rot_tolerance: float = 1e-3, max_iters: int = 100):
+    def __init__(self, pos_tolerance: float = 1e-4, rot_tolerance: float = 1e-2, max_iters: int = 100):
         self.model = _arm_model()
         self.pos_tolerance = pos_tolerance
         self.rot_tolerance = rot_tolerance
@@ -126,7 +127,7 @@ class AlohaKinematics:
             rot_err = float(np.linalg.norm((target.rotation().inverse() @ mink.SO3(quat)).log())) if full else 0.0
             if pos_err < self.pos_tolerance and rot_err < self.rot_tolerance:
                 return config.q.copy()
-            v = mink.solve_ik(config, [task], dt=1.0, solver="daqp", damping=1e-9, limits=self._limits)
+            v = mink.solve_ik(config, [task], dt=1.0, solver="daqp", damping=DAMPING, limits=self._limits)
             # Cap the Gauss-Newton step: far targets otherwise make it jump across the workspace and stall at a
             # limit. A shortened step of a feasible step stays within the (box) joint limits.
             config.integrate_inplace(v * min(1.0, MAX_STEP / max(np.abs(v).max(), 1e-12)), 1.0)
@@ -151,13 +152,16 @@ class AlohaKinematics:
         return self.ik(qpos14, arm, pos + offset[:3], rot.wxyz, initial=initial)
 
     def offset_trajectory(self, actions, arm: str, offset6, start: int = 0) -> np.ndarray:
-        """(T, 14) actions with offset_joints applied from frame `start` on, each IK seeded by the last."""
+        """(T, 14) actions with offset_joints applied from frame `start` on.
+
+        Each frame is solved from its own reference joints, not from the previous solution: near the wrist
+        singularity a chained seed carries small roll/rotate drifts from frame to frame until they stick at
+        the +-pi limits, while the reference is always close to the answer and on the right branch.
+        """
         actions = np.asarray(actions, dtype=np.float64)
         if actions.ndim != 2 or actions.shape[1] != 14:
             raise KinematicsError(f"actions have shape {actions.shape}; give (T, 14) gym-aloha actions")
         out = actions.copy()
-        previous = None
         for t in range(max(start, 0), len(actions)):
-            out[t] = self.offset_joints(actions[t], arm, offset6, initial=previous)
-            previous = out[t]
+            out[t] = self.offset_joints(actions[t], arm, offset6)
         return out

@@ -1,0 +1,298 @@
+"""lerobot-orpa-perturb: direction words move the gripper the right way, datasets load and batch, labels,
+alignment, determinism, bad input, all-or-nothing writes."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+from lerobot_orpa.data.execution import Job, run
+from lerobot_orpa.data.perturbation import EpisodeSpec, action_chunks
+from lerobot_orpa.feedback import (
+    ARM_ID,
+    DIRECTIONS,
+    FEEDBACK_ARM,
+    FEEDBACK_TOKEN,
+    FEEDBACK_VECTOR,
+    GOOD,
+    PERTURBED_ACTION,
+    TOKEN_ID,
+    TRANSLATIONS,
+    token_for_error,
+)
+from lerobot_orpa.kinematics import AlohaKinematics
+from lerobot_orpa.scripts.perturb import PerturbConfig, SourceConfig, perturb
+from lerobot_orpa.sim import PHASES, TRANSFER_CUBE, AlohaSim, sample_object_pose, scripted_trajectory
+
+TASK = TRANSFER_CUBE
+GRASP = dict(PHASES[TASK])["grasp"]
+MAG = 0.03
+
+
+def make_demo(root, n_episodes=1, images=None, action_dim=14, state=True, env_state=True, record=True):
+    """A demo dataset as lerobot-orpa-sim-record writes one: scripted episodes replayed in the joint task,
+    with the initial object pose in meta/orpa_episodes.jsonl. images: (height, width) of a top camera."""
+    features = {"action": {"dtype": "float32", "shape": (action_dim,), "names": None}}
+    if state:
+        features["observation.state"] = {"dtype": "float32", "shape": (14,), "names": None}
+    if env_state:
+        features["observation.environment_state"] = {"dtype": "float32", "shape": (7,), "names": None}
+    if images:
+        features["observation.images.top"] = {
+            "dtype": "video", "shape": (*images, 3), "names": ["height", "width", "channels"]
+        }
+    ds = LeRobotDataset.create("test/demo", 50, features, root=root, use_videos=True)
+    records = []
+    for ep in range(n_episodes):
+        pose = sample_object_pose(TASK, np.random.default_rng(ep))
+        actions = scripted_trajectory(TASK, pose)
+        sim = AlohaSim(TASK, ("top",) if images else (), *(images or (480, 640)))
+        sim.reset(pose)
+        for action in actions:
+            frame = {"action": action[:action_dim].astype(np.float32), "task": "transfer the cube"}
+            if state:
+                frame["observation.state"] = sim.qpos().astype(np.float32)
+            if env_state:
+                frame["observation.environment_state"] = sim.env_state().astype(np.float32)
+            if images:
+                frame["observation.images.top"] = sim.render()["top"]
+            ds.add_frame(frame)
+            sim.step(action)
+        ds.save_episode()
+        records.append({"episode_index": ep, "seed": ep, "object_pose": pose.tolist()})
+    ds.finalize()
+    if record:
+        (root / "meta" / "orpa_episodes.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
+    return root
+
+
+def cfg_for(demo, root, **kw):
+    return PerturbConfig(source=SourceConfig("test/demo", str(demo)), repo_id="test/corrective", root=str(root), **kw)
+
+
+def columns(root):
+    ds = LeRobotDataset("test/corrective", root=root)
+    hf = ds.hf_dataset.with_format("numpy")
+    return ds, {k: np.asarray(hf[k]) for k in hf.column_names}
+
+
+def records(root):
+    return [json.loads(line) for line in (root / "meta" / "orpa_episodes.jsonl").read_text().splitlines()]
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory):
+    return make_demo(tmp_path_factory.mktemp("demo") / "demo")
+
+
+@pytest.fixture(scope="module")
+def kin():
+    return AlohaKinematics()
+
+
+@pytest.fixture(scope="module")
+def corrective(demo, tmp_path_factory):
+    """resim, 3 episodes of one demo: one `good`, two `too_left`, perception-failure env state."""
+    root = tmp_path_factory.mktemp("out") / "corrective"
+    perturb(cfg_for(demo, root, directions=["too_left"], episodes_per_demo=3, good_fraction=1 / 3,
+                    magnitude_min=0.02, magnitude_max=0.04, perceived_env_state=True, seed=0))
+    return root
+
+
+def grip_delta(kin, perturbed, reference, arm, t):
+    return np.r_[kin.fk(perturbed[t], arm)[0] - kin.fk(reference[t], arm)[0], np.zeros(3)]
+
+
+def assert_moved_as_word(delta, word, magnitude):
+    """The gripper moved along the word's axis by ~magnitude (20%), and that axis dominates."""
+    along = float(delta[:3] @ DIRECTIONS[word][:3])
+    assert along == pytest.approx(magnitude, rel=0.2), (word, delta)
+    assert token_for_error(delta, tolerance=0.2 * magnitude) == word, (word, delta)
+
+
+@pytest.mark.parametrize("mode", ["resim", "kinematic"])
+@pytest.mark.parametrize("arm", ["left", "right"])
+@pytest.mark.parametrize("word", TRANSLATIONS)
+def test_word_moves_gripper_that_way_at_grasp(demo, kin, mode, arm, word):
+    pose = sample_object_pose(TASK, np.random.default_rng(0))
+    reference = LeRobotDataset("test/demo", root=demo).hf_dataset.with_format("numpy")["action"]
+    reference = np.asarray(reference, dtype=np.float64)
+    spec = EpisodeSpec(0, 0, word, MAG, arm, "start", 0, seed=0)
+    execution = run(Job(spec, mode, TASK, reference, pose))
+    assert_moved_as_word(grip_delta(kin, execution.perturbed, reference, arm, GRASP), word, MAG)
+    other = "right" if arm == "left" else "left"
+    assert np.linalg.norm(grip_delta(kin, execution.perturbed, reference, other, GRASP)) < 0.2 * MAG
+
+
+def test_corrective_dataset_labels_and_alignment(corrective, demo, kin):
+    ds, col = columns(corrective)
+    _, src = columns_of_demo(demo)
+    recs = records(corrective)
+    assert ds.num_episodes == 3 and [r["word"] for r in recs].count("good") == 1
+    for rec in recs:
+        frames = col["episode_index"] == rec["episode_index"]
+        chunk = col[PERTURBED_ACTION][frames]
+        assert chunk.shape == (400, 100, 14)
+        # action is the reference demo action at the same t
+        np.testing.assert_array_equal(col["action"][frames], src["action"])
+        # chunk[t][k] is the executed action at t + k, padded with the last one
+        np.testing.assert_array_equal(chunk, action_chunks(chunk[:, 0], 100))
+        tokens = col[FEEDBACK_TOKEN][frames].reshape(-1)  # lerobot stores (1,) features as scalars
+        if rec["word"] == "good":
+            assert (tokens == GOOD).all() and not col[FEEDBACK_VECTOR][frames].any()
+            np.testing.assert_array_equal(chunk[:, 0], src["action"])
+            continue
+        assert (tokens == TOKEN_ID["too_left"]).all()
+        np.testing.assert_allclose(col[FEEDBACK_VECTOR][frames], np.tile(DIRECTIONS["too_left"] * rec["magnitude"], (400, 1)),
+                                   rtol=1e-6)
+        assert (col[FEEDBACK_ARM][frames].reshape(-1) == ARM_ID[rec["arm"]]).all()
+        assert 0.02 <= rec["magnitude"] <= 0.04 and rec["start_step"] == 0
+        assert_moved_as_word(grip_delta(kin, chunk[:, 0], src["action"], rec["arm"], GRASP), "too_left", rec["magnitude"])
+        # Re-simulating chunk[t][0] reproduces the stored states: it is the action executed at t. The stored
+        # environment_state is the perceived (displaced) cube: true position + offset.
+        sim = AlohaSim(TASK)
+        sim.reset(np.array(rec["object_pose"]))
+        for t in range(400):
+            np.testing.assert_allclose(col["observation.state"][frames][t], sim.qpos(), atol=1e-5)
+            np.testing.assert_allclose(col["observation.environment_state"][frames][t][:3],
+                                       sim.env_state()[:3] + rec["offset"][:3], atol=1e-5)
+            sim.step(chunk[t, 0])
+
+
+def columns_of_demo(demo):
+    ds = LeRobotDataset("test/demo", root=demo)
+    hf = ds.hf_dataset.with_format("numpy")
+    return ds, {k: np.asarray(hf[k]) for k in hf.column_names}
+
+
+def test_batches_through_dataloader_with_action_chunks(corrective):
+    ds = LeRobotDataset("test/corrective", root=corrective, delta_timestamps={"action": [i / 50 for i in range(10)]})
+    batch = next(iter(torch.utils.data.DataLoader(ds, batch_size=4, shuffle=True)))
+    assert batch["action"].shape == (4, 10, 14)
+    assert batch[PERTURBED_ACTION].shape == (4, 100, 14) and batch[PERTURBED_ACTION].dtype == torch.float32
+    assert batch[FEEDBACK_TOKEN].numel() == 4 and batch[FEEDBACK_TOKEN].dtype == torch.int64
+    assert batch[FEEDBACK_VECTOR].shape == (4, 6)
+
+
+def test_kinematic_mode_copies_observations_and_is_deterministic(demo, kin, tmp_path):
+    kw = dict(mode="kinematic", episodes_per_demo=2, good_fraction=0.0, seed=3, directions=["too_far", "too_high"])
+    a = perturb(cfg_for(demo, tmp_path / "a", **kw))
+    b = perturb(cfg_for(demo, tmp_path / "b", **kw))
+    c = perturb(cfg_for(demo, tmp_path / "c", **{**kw, "seed": 4}))
+    _, ca = columns(a)
+    _, cb = columns(b)
+    _, src = columns_of_demo(demo)
+    for key in ("action", "observation.state", "observation.environment_state", PERTURBED_ACTION, FEEDBACK_VECTOR):
+        np.testing.assert_array_equal(ca[key], cb[key])
+    assert records(a) == records(b) and records(a) != records(c)
+    for rec in records(a):
+        frames = ca["episode_index"] == rec["episode_index"]
+        np.testing.assert_array_equal(ca["observation.state"][frames], src["observation.state"])
+        np.testing.assert_array_equal(ca["observation.environment_state"][frames], src["observation.environment_state"])
+        assert_moved_as_word(grip_delta(kin, ca[PERTURBED_ACTION][frames][:, 0], src["action"], rec["arm"], GRASP),
+                             rec["word"], rec["magnitude"])
+
+
+@pytest.mark.slow
+def test_workers_give_the_same_dataset(demo, tmp_path):
+    kw = dict(mode="kinematic", episodes_per_demo=2, good_fraction=0.5, seed=5, arm="left")
+    _, serial = columns(perturb(cfg_for(demo, tmp_path / "serial", **kw)))
+    _, parallel = columns(perturb(cfg_for(demo, tmp_path / "parallel", num_workers=2, **kw)))
+    np.testing.assert_array_equal(serial[PERTURBED_ACTION], parallel[PERTURBED_ACTION])
+    np.testing.assert_array_equal(serial[FEEDBACK_TOKEN], parallel[FEEDBACK_TOKEN])
+
+
+def test_start_phase_starts_the_perturbation_there(demo, tmp_path):
+    root = perturb(cfg_for(demo, tmp_path / "o", mode="kinematic", start_phase="lift", good_fraction=0, arm="right"))
+    _, col = columns(root)
+    _, src = columns_of_demo(demo)
+    lift = dict(PHASES[TASK])["lift"]
+    assert records(root)[0]["start_step"] == lift
+    first = col[PERTURBED_ACTION][:, 0]
+    np.testing.assert_array_equal(first[:lift], src["action"][:lift])
+    assert np.abs(first[lift:] - src["action"][lift:]).max() > 1e-3
+    # the label is on every frame, also before the start (the residual target is zero there)
+    assert (col[FEEDBACK_TOKEN].reshape(-1) == TOKEN_ID[records(root)[0]["word"]]).all()
+
+
+@pytest.fixture(scope="module")
+def bad_sources(tmp_path_factory):
+    base = tmp_path_factory.mktemp("bad")
+    return {
+        "no_state": make_demo(base / "no_state", state=False),
+        "dim7": make_demo(base / "dim7", action_dim=7),
+        "no_pose": make_demo(base / "no_pose", env_state=False, record=False),
+    }
+
+
+@pytest.mark.parametrize(
+    ("source", "kw", "match"),
+    [
+        ("no_state", {}, "observation.state"),
+        ("dim7", {}, "'action' has shape"),
+        ("no_pose", {"mode": "resim"}, "--mode=resim needs each episode's initial object pose"),
+        (None, {"directions": ["too_sideways"]}, "--directions"),
+        (None, {"magnitude_min": -0.01}, "--magnitude_min"),
+        (None, {"magnitude_min": 0.05, "magnitude_max": 0.01}, "--magnitude_min=0.05 is above --magnitude_max"),
+        (None, {"start_phase": "dance"}, "--start_phase='dance'"),
+        (None, {"mode": "telepathy"}, "--mode"),
+        (None, {"arm": "middle"}, "--arm"),
+        (None, {"good_fraction": 1.5}, "--good_fraction"),
+        (None, {"mode": "kinematic", "perceived_env_state": True}, "--perceived_env_state"),
+    ],
+)
+def test_bad_input_names_the_flag(demo, bad_sources, tmp_path, source, kw, match):
+    src = demo if source is None else bad_sources[source]
+    with pytest.raises(ValueError, match=match):
+        perturb(cfg_for(src, tmp_path / "out", **kw))
+    assert not (tmp_path / "out").exists()
+
+
+def test_refuses_existing_root_and_failed_run_leaves_nothing(demo, tmp_path):
+    (tmp_path / "taken").mkdir()
+    with pytest.raises(FileExistsError, match="--overwrite=true"):
+        perturb(cfg_for(demo, tmp_path / "taken", mode="kinematic"))
+    # 1.5 m is out of reach: IK fails mid-run; no dataset, no temp folder is left behind
+    with pytest.raises(ValueError, match="cannot reach"):
+        perturb(cfg_for(demo, tmp_path / "failed", mode="kinematic", magnitude_min=1.5, magnitude_max=1.5, good_fraction=0))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["taken"]
+
+
+def test_push_to_hub_offline_keeps_local_dataset(demo, tmp_path, monkeypatch):
+    monkeypatch.setenv("HF_HUB_OFFLINE", "1")
+    root = tmp_path / "o"
+    with pytest.raises(RuntimeError, match="local dataset at .* is complete"):
+        perturb(cfg_for(demo, root, mode="kinematic", push_to_hub=True, hub_repo_id="nobody/corrective"))
+    assert LeRobotDataset("test/corrective", root=root).num_episodes == 1
+
+
+@pytest.mark.slow
+def test_cli_runs_and_reports_bad_flags(demo, tmp_path):
+    env = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl"}
+    exe = [sys.executable, "-m", "lerobot_orpa.scripts.perturb", "--source.repo_id=test/demo", f"--source.root={demo}",
+           "--repo_id=test/corrective"]
+    bad = subprocess.run([*exe, f"--root={tmp_path / 'x'}", "--magnitude_min=-1"], env=env, capture_output=True, text=True)
+    assert bad.returncode != 0 and "--magnitude_min" in bad.stderr
+    ok = subprocess.run([*exe, f"--root={tmp_path / 'y'}", "--mode=kinematic", "--directions=[too_cw,tilted_up]",
+                         "--magnitude_min=0.1", "--magnitude_max=0.2"], env=env, capture_output=True, text=True)
+    assert ok.returncode == 0, ok.stderr
+    assert "episodes/s" in ok.stdout
+    assert records(tmp_path / "y")[0]["word"] in ("too_cw", "tilted_up")
+
+
+@pytest.mark.slow
+def test_vision_tier_resim_renders_and_kinematic_copies_images(tmp_path):
+    demo = make_demo(tmp_path / "demo", images=(48, 64))
+    for mode in ("resim", "kinematic"):
+        root = perturb(cfg_for(demo, tmp_path / mode, mode=mode, good_fraction=1.0))
+        ds = LeRobotDataset("test/corrective", root=root)
+        assert ds.features["observation.images.top"]["shape"] == (48, 64, 3)
+        item, src = ds[150], LeRobotDataset("test/demo", root=demo)[150]
+        assert item["observation.images.top"].shape == (3, 48, 64)
+        # a `good` episode re-simulated (or copied) looks like the demo (video compression aside)
+        assert (item["observation.images.top"] - src["observation.images.top"]).abs().mean() < 0.03
