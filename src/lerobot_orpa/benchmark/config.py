@@ -1,0 +1,145 @@
+"""`lerobot-orpa-benchmark`'s config: every cell of Table II in one draccus dataclass (one YAML/JSON file).
+
+A cell is (task, method, condition). Each method is a checkpoint per task; a method without one is skipped
+and reported as such. `none` is always evaluated besides the listed conditions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lerobot_orpa.envs.failure import CONDITIONS, FAILURE_ARMS, OBJECT_SHIFT_DIRECTIONS
+from lerobot_orpa.envs.operator import OperatorConfig
+from lerobot_orpa.feedback import DIRECTIONS, ROTATIONS, TRANSLATIONS
+from lerobot_orpa.sim.tasks import TASKS
+
+
+@dataclass(frozen=True)
+class Method:
+    """A row of Table II: the display name, the operator's feedback type and the corrective data type."""
+
+    name: str
+    feedback: str  # none | discrete | continuous (also the simulated operator's mode)
+    data_type: str  # none | translation | translation+rotation (the failure directions it is tested on)
+    policy_types: tuple[str, ...]  # checkpoint types accepted for it
+
+    @property
+    def rotation(self) -> bool:
+        return self.data_type == "translation+rotation"
+
+
+# Keys of `checkpoints:`, in the table's row order.
+METHODS: dict[str, Method] = {
+    "act": Method("ACT", "none", "none", ("act",)),
+    "orpa_discrete": Method("ACT+ORPA", "discrete", "translation", ("act_orpa",)),
+    "orpa_continuous": Method("ACT+ORPA", "continuous", "translation", ("act_orpa",)),
+    "orpa_rot_discrete": Method("ACT+ORPA", "discrete", "translation+rotation", ("act_orpa",)),
+    "ik_discrete": Method("ACT+IK", "discrete", "translation", ("act_ik",)),
+    "ik_continuous": Method("ACT+IK", "continuous", "translation", ("act_ik",)),
+}
+FAILURE_CONDITIONS = tuple(c for c in CONDITIONS if c != "none")
+TIERS = {"state": "state", "vision": "pixels_agent_pos"}  # --tier -> the env's obs_type
+
+
+@dataclass
+class TaskCheckpoints:
+    """One task's checkpoints: method key (see METHODS) -> checkpoint folder."""
+
+    task: str = "AlohaTransferCube-v0"
+    checkpoints: dict[str, str] = field(default_factory=dict)
+
+
+@dataclass
+class BenchmarkConfig:
+    """Table II: tasks x methods x conditions, `n_episodes` per cell on seeds seed .. seed + n_episodes - 1.
+
+    Every method sees the same seeds, so the same objects and faults (paired comparison). Eval seeds must be
+    disjoint from training seeds (sim-record demos use 0 upward), hence the default 100000.
+    directions / rotation_directions: failure words; translation+rotation methods get both lists (object_shift
+        keeps only the words that can move an object on the table). Magnitudes are metres for translation
+        words and radians (rotation_magnitude_*) for rotation words.
+    magnitude_bins: bins of the per-episode magnitude for the plot.
+    batch_size: lerobot's SyncVectorEnv size (rollouts run through lerobot-eval's eval_policy_all).
+    max_episodes_rendered: lerobot-eval videos kept per cell (the first episodes), top camera at
+        video_height x video_width on the state tier; 0 = none.
+    quick: a CI preset: 2 episodes per cell, 100-step episodes, batch 2, 1 video per cell, 2 bins.
+    """
+
+    tasks: list[TaskCheckpoints] = field(default_factory=list)
+    conditions: list[str] = field(default_factory=lambda: list(FAILURE_CONDITIONS))
+    n_episodes: int = 200
+    seed: int = 100_000
+    directions: list[str] = field(default_factory=lambda: ["too_left", "too_right", "too_far", "too_close"])
+    rotation_directions: list[str] = field(default_factory=lambda: list(ROTATIONS))
+    magnitude_min: float = 0.02
+    magnitude_max: float = 0.03
+    rotation_magnitude_min: float = 0.15
+    rotation_magnitude_max: float = 0.3
+    magnitude_bins: int = 4
+    arm: str = "any"
+    failure_seed: int = 0
+    operator: OperatorConfig = field(default_factory=OperatorConfig)
+    batch_size: int = 10
+    episode_length: int = 400
+    tier: str = "state"
+    max_episodes_rendered: int = 2
+    video_height: int = 240
+    video_width: int = 320
+    device: str = "cpu"
+    output_dir: str | None = None
+    quick: bool = False
+
+    def __post_init__(self):
+        if self.quick:
+            self.n_episodes, self.episode_length, self.batch_size = 2, 100, 2
+            self.max_episodes_rendered, self.magnitude_bins = min(self.max_episodes_rendered, 1), 2
+
+    def validate(self) -> None:
+        """Raise ValueError naming the flag for input that cannot work, before anything runs."""
+        if not self.tasks:
+            raise ValueError(
+                "--tasks is empty; give e.g. tasks: [{task: AlohaTransferCube-v0, checkpoints: {act: <folder>}}] "
+                "in --config_path"
+            )
+        for i, t in enumerate(self.tasks):
+            if t.task not in TASKS:
+                raise ValueError(f"tasks[{i}].task={t.task!r}; use one of {list(TASKS)}")
+            unknown = sorted(set(t.checkpoints) - set(METHODS))
+            if unknown:
+                raise ValueError(f"tasks[{i}].checkpoints has unknown methods {unknown}; use some of {list(METHODS)}")
+        if len({t.task for t in self.tasks}) != len(self.tasks):
+            raise ValueError("--tasks lists a task twice; give each task once with all its checkpoints")
+        bad = [c for c in self.conditions if c not in FAILURE_CONDITIONS]
+        if bad:
+            raise ValueError(f"--conditions has {bad}; use some of {list(FAILURE_CONDITIONS)} (`none` is always run)")
+        for name, words, allowed in (
+            ("directions", self.directions, TRANSLATIONS),
+            ("rotation_directions", self.rotation_directions, ROTATIONS),
+        ):
+            wrong = [w for w in words if w not in allowed]
+            if wrong:
+                raise ValueError(f"--{name} has {wrong}; use some of {list(allowed)}")
+        if not self.directions:
+            raise ValueError("--directions is empty; give at least one translation word, e.g. '[too_left]'")
+        if "object_shift" in self.conditions and not set(self.directions) & set(OBJECT_SHIFT_DIRECTIONS):
+            raise ValueError(
+                f"--directions={self.directions} cannot shift an object on the table (object_shift); "
+                f"include some of {[w for w in OBJECT_SHIFT_DIRECTIONS if w in DIRECTIONS and w in TRANSLATIONS]}"
+            )
+        for lo, hi in (("magnitude_min", "magnitude_max"), ("rotation_magnitude_min", "rotation_magnitude_max")):
+            if not 0 <= getattr(self, lo) <= getattr(self, hi):
+                raise ValueError(f"--{lo}={getattr(self, lo)}, --{hi}={getattr(self, hi)}; need 0 <= {lo} <= {hi}")
+        for name in ("n_episodes", "batch_size", "episode_length", "magnitude_bins", "video_height", "video_width"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"--{name}={getattr(self, name)}; give a positive number")
+        if self.max_episodes_rendered < 0:
+            raise ValueError(f"--max_episodes_rendered={self.max_episodes_rendered}; give 0 or more")
+        if self.seed < 1000:
+            raise ValueError(
+                f"--seed={self.seed}: eval seeds must not overlap the demos' training seeds (0 upward); "
+                "use the default 100000 or any seed >= 1000"
+            )
+        if self.tier not in TIERS:
+            raise ValueError(f"--tier={self.tier!r}; use one of {list(TIERS)}")
+        if self.arm not in FAILURE_ARMS:
+            raise ValueError(f"--arm={self.arm!r}; use one of {list(FAILURE_ARMS)}")
