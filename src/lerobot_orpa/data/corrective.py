@@ -18,7 +18,15 @@ import numpy as np
 
 from lerobot_orpa.data.execution import Execution
 from lerobot_orpa.data.perturbation import EpisodeSpec, action_chunks, perceived
-from lerobot_orpa.data.source import ACTION, ENV_STATE, EPISODE_RECORD, STATE, DemoSource, SourceEpisode
+from lerobot_orpa.data.source import (
+    ACTION,
+    ENV_STATE,
+    EPISODE_RECORD,
+    IMAGE_PREFIX,
+    STATE,
+    DemoSource,
+    SourceEpisode,
+)
 from lerobot_orpa.feedback import DATASET_FEATURES, PERTURBED_ACTION
 
 
@@ -79,7 +87,7 @@ def write_episode(dataset, source: DemoSource, episode: SourceEpisode, spec: Epi
     env = execution.env_state if resim else episode.env_state
     if resim and perceived_env_state and not spec.good:
         env = perceived(env, task, spec).astype(np.float32)
-    images = {cam: np.load(path, mmap_mode="r") for cam, path in execution.image_files.items()}
+    images = {IMAGE_PREFIX + cam: np.load(path, mmap_mode="r") for cam, path in execution.image_files.items()}
     for t in range(len(episode.action)):
         frame = {
             STATE: np.asarray(state[t], np.float32),
@@ -91,7 +99,7 @@ def write_episode(dataset, source: DemoSource, episode: SourceEpisode, spec: Epi
         if ENV_STATE in dataset.features:
             frame[ENV_STATE] = np.asarray(env[t], np.float32)
         if cameras:
-            frame.update({cam: np.asarray(images[cam][t]) for cam in cameras} if resim else source.images(episode, t))
+            frame.update({key: np.asarray(images[key][t]) for key in cameras} if resim else source.images(episode, t))
         dataset.add_frame(frame)
     dataset.save_episode()
     for path in execution.image_files.values():

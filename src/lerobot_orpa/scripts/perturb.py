@@ -20,7 +20,7 @@ from tqdm import tqdm
 from lerobot_orpa.data.corrective import camera_size, features, staged_root, write_episode, write_records
 from lerobot_orpa.data.execution import Job, run
 from lerobot_orpa.data.perturbation import ARM_CHOICES, MODES, sample_specs, start_step
-from lerobot_orpa.data.source import DemoSource
+from lerobot_orpa.data.source import IMAGE_PREFIX, DemoSource
 from lerobot_orpa.feedback import DIRECTIONS, TRANSLATIONS
 from lerobot_orpa.sim.aloha_sim import RENDER_QUALITIES
 
@@ -152,7 +152,7 @@ def perturb(cfg: PerturbConfig) -> Path:
             Job(
                 spec=spec, mode=cfg.mode, task=task, reference=source.episode(spec.source_episode).action,
                 object_pose=source.episode(spec.source_episode).object_pose,
-                cameras=tuple(k.removeprefix("observation.images.") for k in cameras) if cfg.mode == "resim" else (),
+                cameras=tuple(k.removeprefix(IMAGE_PREFIX) for k in cameras) if cfg.mode == "resim" else (),
                 height=height, width=width, render_quality=cfg.render_quality, image_dir=scratch,
             )
             for spec in specs
