@@ -16,6 +16,5 @@ steps: 3000
 save_freq: 3000
 log_freq: 100
 num_workers: 2
-eval_freq: 0
 wandb:
   enable: false

@@ -13,6 +13,5 @@ steps: 50000
 save_freq: 10000
 log_freq: 200
 num_workers: 4
-eval_freq: 0
 wandb:
   enable: false

@@ -22,6 +22,5 @@ steps: 3300
 save_freq: 3300
 log_freq: 100
 num_workers: 2
-eval_freq: 0
 wandb:
   enable: false

@@ -19,6 +19,5 @@ steps: 100000
 save_freq: 20000
 log_freq: 200
 num_workers: 4
-eval_freq: 0
 wandb:
   enable: false

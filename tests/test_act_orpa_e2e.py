@@ -1,0 +1,236 @@
+"""act_orpa through lerobot's own CLIs, in subprocess: lerobot-train on toy corrective data, lerobot-eval on aloha."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from lerobot.policies.act.modeling_act import ACTPolicy
+from lerobot.policies.factory import make_pre_post_processors
+from safetensors.torch import load_file
+
+from factories import ENV_DIM, STATE_DIM, dataset_features, feedback_frame, make_tiny_act, toy_offsets, write_dataset
+from lerobot_orpa.feedback import PERTURBED_ACTION
+from lerobot_orpa.policies.act_orpa.modeling_act_orpa import ActOrpaPolicy
+
+pytestmark = pytest.mark.slow
+
+BIN = Path(sys.executable).parent
+WORDS = ["too_left", "too_right", "too_high", "too_far", "good"]
+CHUNK = 10
+FRAMES = 30
+
+
+def cli(name: str, *args: str, cwd: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl", "WANDB_MODE": "disabled"}
+    proc = subprocess.run([str(BIN / name), *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, f"{name} failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-6000:]}"
+    return proc
+
+
+def train(base: Path, root: Path, out: Path, *extra: str) -> Path:
+    cli(
+        "lerobot-train",
+        "--policy.type=act_orpa",
+        f"--policy.base_policy_path={base}",
+        "--dataset.repo_id=toy/orpa",
+        f"--dataset.root={root}",
+        "--policy.push_to_hub=false",
+        f"--output_dir={out}",
+        "--policy.device=cpu",
+        "--batch_size=16",
+        "--num_workers=0",
+        "--log_freq=100",
+        "--policy.optimizer_lr=2e-3",
+        "--policy.dropout=0.0",
+        "--policy.residual_clamp=[1.0]",
+        *extra,
+        cwd=out.parent,
+    )
+    return out / "checkpoints" / "last" / "pretrained_model"
+
+
+def load_trained(ckpt: Path):
+    policy = ActOrpaPolicy.from_pretrained(ckpt)
+    pre, post = make_pre_post_processors(policy.config, pretrained_path=str(ckpt))
+    return policy, pre, post
+
+
+def chunk_for(policy, pre, post, obs: dict, word: str) -> np.ndarray:
+    """The unnormalized corrected chunk for one observation and one word."""
+    batch = pre({**obs, **{k: torch.from_numpy(v) for k, v in feedback_frame(word).items()}})
+    chunk = policy.predict_action_chunk(batch)
+    return torch.stack([post(chunk[:, i]) for i in range(chunk.shape[1])], 1)[0].numpy()
+
+
+def random_obs(rng) -> dict:
+    return {
+        "observation.state": rng.normal(size=STATE_DIM).astype(np.float32),
+        "observation.environment_state": (rng.normal(size=ENV_DIM) * 0.1).astype(np.float32),
+    }
+
+
+def assert_base_weights_identical(ckpt: Path, base: Path) -> None:
+    orpa = load_file(ckpt / "model.safetensors")
+    act = load_file(base / "model.safetensors")
+    assert {f"base.{k}" for k in act} == {k for k in orpa if k.startswith("base.")}
+    for k, v in act.items():
+        w = orpa[f"base.{k}"]
+        assert w.dtype == v.dtype and w.numpy().tobytes() == v.numpy().tobytes(), k
+
+
+def test_dataset_mode_learns_each_tokens_offset_and_keeps_the_base_intact(tmp_path):
+    """Perturbed chunk = reference − offset(word): the residual must recover offset(word)."""
+    base = make_tiny_act(tmp_path / "act", chunk_size=CHUNK)
+    offsets = toy_offsets(WORDS)
+    offsets["good"][:] = 0
+    rng = np.random.default_rng(0)
+    episodes = []
+    for e in range(10):
+        word = WORDS[e % len(WORDS)]
+        ref = (rng.normal(size=(FRAMES, STATE_DIM)) * 0.3).astype(np.float32)
+        episodes.append(
+            [
+                {
+                    **random_obs(rng),
+                    "action": ref[t],
+                    PERTURBED_ACTION: ref[np.minimum(np.arange(t, t + CHUNK), FRAMES - 1)] - offsets[word],
+                    **feedback_frame(word),
+                }
+                for t in range(FRAMES)
+            ]
+        )
+    write_dataset(tmp_path / "ds", "toy/orpa", dataset_features(chunk_size=CHUNK), episodes)
+    ckpt = train(base, tmp_path / "ds", tmp_path / "out", "--steps=400", "--policy.base_chunk_source=dataset")
+
+    assert_base_weights_identical(ckpt, base)
+    policy, pre, post = load_trained(ckpt)
+    act = ACTPolicy.from_pretrained(base)
+    act_pre, act_post = make_pre_post_processors(act.config, pretrained_path=str(base))
+    errors = []
+    for _ in range(5):
+        obs = {k: torch.from_numpy(v) for k, v in random_obs(rng).items()}
+        plain = chunk_for(policy, pre, post, obs, "none")
+        act_chunk = act.predict_action_chunk(act_pre(obs))
+        act_chunk = torch.stack([act_post(act_chunk[:, i]) for i in range(CHUNK)], 1)[0].numpy()
+        assert np.array_equal(plain, act_chunk)
+        for word in WORDS:
+            errors.append(np.abs(chunk_for(policy, pre, post, obs, word) - plain - offsets[word]).mean())
+    # offsets are uniform in ±0.2 (mean |offset| 0.1); recovered within a tenth of that scale on average
+    assert np.mean(errors) < 0.02, errors
+
+
+def test_policy_mode_runs_the_frozen_base_and_learns_the_correction(tmp_path):
+    """Constant observation, so the base's chunk B is constant; reference = B[0] + offset(word)."""
+    base = make_tiny_act(tmp_path / "act", chunk_size=CHUNK)
+    act = ACTPolicy.from_pretrained(base)
+    act_pre, act_post = make_pre_post_processors(act.config, pretrained_path=str(base))
+    rng = np.random.default_rng(1)
+    obs_np = random_obs(rng)
+    obs = {k: torch.from_numpy(v) for k, v in obs_np.items()}
+    b = act.predict_action_chunk(act_pre(obs))
+    b0 = act_post(b[:, 0])[0].numpy()
+    offsets = toy_offsets(WORDS)
+    episodes = [
+        [{**obs_np, "action": b0 + offsets[w], **feedback_frame(w)} for _ in range(FRAMES)] for w in WORDS for _ in (0, 1)
+    ]
+    write_dataset(tmp_path / "ds", "toy/orpa", dataset_features(), episodes)
+    ckpt = train(base, tmp_path / "ds", tmp_path / "out", "--steps=300", "--policy.base_chunk_source=policy")
+
+    assert_base_weights_identical(ckpt, base)
+    policy, pre, post = load_trained(ckpt)
+    for w in WORDS:
+        final = chunk_for(policy, pre, post, obs, w)
+        assert np.abs(final - (b0 + offsets[w])).mean() < 0.03, w
+
+
+def test_lerobot_eval_runs_an_orpa_checkpoint_on_the_stock_aloha_env_like_its_base(tmp_path):
+    """Vision tier, stock gym-aloha (no feedback in its observations): ORPA must act exactly as its base."""
+    base = make_tiny_act(tmp_path / "act", chunk_size=CHUNK, image_shape=(3, 480, 640), env_dim=0)
+    from lerobot_orpa.policies.act_orpa.configuration_act_orpa import ActOrpaConfig
+    from lerobot_orpa.policies.act_orpa.processor_act_orpa import make_act_orpa_pre_post_processors
+    from lerobot_orpa.policies.frozen_base import act_config_from_dict
+
+    cfg = ActOrpaConfig(base_policy_path=str(base), device="cpu")
+    base_cfg = act_config_from_dict(cfg.base_config)
+    cfg.input_features, cfg.output_features = dict(base_cfg.input_features), dict(base_cfg.output_features)
+    policy = ActOrpaPolicy(cfg)
+    ckpt = tmp_path / "orpa"
+    policy.save_pretrained(ckpt)
+    for p in make_act_orpa_pre_post_processors(cfg):
+        p.save_pretrained(ckpt)
+
+    def evaluate(path: Path, out: Path) -> dict:
+        cli(
+            "lerobot-eval",
+            f"--policy.path={path}",
+            "--env.type=aloha",
+            "--env.task=AlohaTransferCube-v0",
+            "--env.episode_length=12",
+            "--eval.n_episodes=1",
+            "--eval.batch_size=1",
+            "--policy.device=cpu",
+            f"--output_dir={out}",
+            "--seed=3",
+            cwd=tmp_path,
+        )
+        return json.loads((out / "eval_info.json").read_text())
+
+    orpa_info = evaluate(ckpt, tmp_path / "eval_orpa")
+    act_info = evaluate(base, tmp_path / "eval_act")
+    assert orpa_info["per_episode"][0]["seed"] == act_info["per_episode"][0]["seed"] == 3
+    for key in ("sum_reward", "max_reward", "success"):
+        assert orpa_info["per_episode"][0][key] == act_info["per_episode"][0][key]
+    assert list((tmp_path / "eval_orpa" / "videos").rglob("*.mp4"))
+
+
+def test_two_process_accelerate_training_saves_the_frozen_base_once(tmp_path):
+    """lerobot-train's own multi-process path (gloo on CPU): the base is not synced, saved once, unchanged."""
+    base = make_tiny_act(tmp_path / "act", chunk_size=CHUNK)
+    rng = np.random.default_rng(2)
+    episodes = [
+        [
+            {
+                **random_obs(rng),
+                "action": np.zeros(STATE_DIM, np.float32),
+                PERTURBED_ACTION: np.zeros((CHUNK, STATE_DIM), np.float32),
+                **feedback_frame(w),
+            }
+            for _ in range(FRAMES)
+        ]
+        for w in WORDS[:2]
+    ]
+    write_dataset(tmp_path / "ds", "toy/orpa", dataset_features(chunk_size=CHUNK), episodes)
+    out = tmp_path / "ddp"
+    proc = cli(
+        "accelerate",
+        "launch",
+        "--multi_gpu",
+        "--num_processes=2",
+        "--num_machines=1",
+        "--mixed_precision=no",
+        "--dynamo_backend=no",
+        str(BIN / "lerobot-train"),
+        "--policy.type=act_orpa",
+        f"--policy.base_policy_path={base}",
+        "--dataset.repo_id=toy/orpa",
+        f"--dataset.root={tmp_path / 'ds'}",
+        "--policy.push_to_hub=false",
+        f"--output_dir={out}",
+        "--steps=4",
+        "--batch_size=4",
+        "--num_workers=0",
+        "--policy.base_chunk_source=dataset",
+        "--policy.device=cpu",
+        cwd=tmp_path,
+    )
+    assert "Effective batch size: 4 x 2 = 8" in proc.stdout + proc.stderr
+    ckpts = list((out / "checkpoints").glob("*/pretrained_model/model.safetensors"))
+    assert len(ckpts) == 1
+    assert_base_weights_identical(ckpts[0].parent, base)
