@@ -1,0 +1,188 @@
+"""The pipeline's config: every size of every stage, for both tiers and the quick preset, lives here.
+
+A size left unset (None) on the command line is taken from `PRESETS[(tier, quick)]`, so `--quick=true
+--act.steps=100` trains 100 steps of the tiny ACT. Paths left unset go under `output_dir`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from lerobot_orpa.sim.tasks import INSERTION, TASKS, TRANSFER_CUBE
+
+TIERS = ("state", "vision")
+SHORT_NAME = {TRANSFER_CUBE: "transfer", INSERTION: "insertion"}
+REPO_ROOT = Path(__file__).resolve().parents[3]  # the checkout holding configs/ (editable install)
+
+# lerobot-train flags of the quick preset: an ACT / ORPA small enough to train in seconds on a CPU.
+TINY_ACT = [
+    "--policy.dim_model=32", "--policy.dim_feedforward=64", "--policy.n_heads=2", "--policy.n_encoder_layers=1",
+    "--policy.n_decoder_layers=1", "--policy.n_vae_encoder_layers=1", "--policy.latent_dim=8",
+    "--batch_size=4", "--num_workers=0", "--log_freq=10",
+]
+TINY_ORPA = [
+    "--policy.updater_dim=32", "--policy.n_heads=2", "--policy.updater_feedforward_dim=64",
+    "--batch_size=4", "--num_workers=0", "--log_freq=10",
+]
+
+
+@dataclass(frozen=True)
+class Sizes:
+    """What a preset fixes; every field has a matching flag (e.g. demos -> --demos.num_episodes)."""
+
+    demos: int
+    image_size: tuple[int, int]  # vision tier: camera height, width in sim-record, perturb and the eval env
+    act_steps: int
+    act_args: tuple[str, ...]
+    corrective_per_demo: int
+    orpa_steps: int
+    orpa_args: tuple[str, ...]
+    benchmark_episodes: int
+
+
+PRESETS: dict[tuple[str, bool], Sizes] = {
+    # The CPU demo. act/orpa steps are the yamls' (configs/policy/act_state.yaml, act_orpa_state.yaml).
+    ("state", False): Sizes(50, (480, 640), 3300, (), 2, 3000, (), 20),
+    ("state", True): Sizes(3, (480, 640), 20, tuple(TINY_ACT), 1, 20, tuple(TINY_ORPA), 2),
+    # The paper's vision setting (GPU work): steps of act_vision.yaml / act_orpa_vision.yaml.
+    ("vision", False): Sizes(50, (480, 640), 100_000, (), 2, 50_000, (), 50),
+    ("vision", True): Sizes(3, (96, 128), 10, tuple(TINY_ACT), 1, 10, tuple(TINY_ORPA), 2),
+}
+
+
+@dataclass
+class DemosConfig:
+    root: str | None = None  # a dataset of your own to use (skips recording); default <output_dir>/demos
+    repo_id: str | None = None  # default local/orpa_<task>_demos
+    num_episodes: int | None = None
+    seed: int = 0
+    num_workers: int = 2
+    args: list[str] = field(default_factory=list)  # more lerobot-orpa-sim-record flags
+
+
+@dataclass
+class ActConfig:
+    path: str | None = None  # an ACT checkpoint of your own (skips training)
+    config_path: str | None = None  # default configs/policy/act_<tier>.yaml
+    steps: int | None = None
+    args: list[str] = field(default_factory=list)  # more lerobot-train flags, e.g. '[--policy.dim_model=128]'
+
+
+@dataclass
+class CorrectiveConfig:
+    root: str | None = None  # a corrective dataset of your own (skips perturb); default <output_dir>/corrective
+    repo_id: str | None = None  # default local/orpa_<task>_corrective
+    mode: str = "resim"
+    directions: list[str] | None = None  # default: perturb's (the six translations)
+    magnitude_min: float = 0.01
+    magnitude_max: float = 0.05
+    arm: str = "both"
+    good_fraction: float = 0.1
+    episodes_per_demo: int | None = None
+    seed: int = 0
+    num_workers: int = 2
+    args: list[str] = field(default_factory=list)  # more lerobot-orpa-perturb flags
+
+
+@dataclass
+class OrpaConfig:
+    feedback_modes: list[str] = field(default_factory=lambda: ["discrete", "continuous"])
+    config_path: str | None = None  # default configs/policy/act_orpa_<tier>.yaml
+    steps: int | None = None
+    args: list[str] = field(default_factory=list)  # more lerobot-train flags
+
+
+@dataclass
+class ActIkConfig:
+    feedback_modes: list[str] = field(default_factory=lambda: ["discrete", "continuous"])
+    offset_size: float = 0.02
+    rotation_size: float = 0.1
+
+
+@dataclass
+class BenchmarkConfig:
+    # lerobot-orpa-benchmark's failure conditions; it always runs `none` besides them.
+    conditions: list[str] = field(default_factory=lambda: ["action_offset"])
+    n_episodes: int | None = None
+    seed: int = 100_000  # eval seeds, disjoint from the demos' (0 upward)
+    device: str | None = None  # default cpu on the state tier, cuda when available on the vision tier
+    args: list[str] = field(default_factory=list)  # more lerobot-orpa-benchmark flags
+
+
+@dataclass
+class PipelineConfig:
+    task: str = TRANSFER_CUBE
+    tier: str = "state"
+    quick: bool = False  # tiny sizes: the whole pipeline in a few minutes (CI)
+    output_dir: str | None = None  # default outputs/pipeline/<tier>/<task short name>[_quick]
+    stop_after: str | None = None  # run the stages up to and including this one
+    demos: DemosConfig = field(default_factory=DemosConfig)
+    act: ActConfig = field(default_factory=ActConfig)
+    corrective: CorrectiveConfig = field(default_factory=CorrectiveConfig)
+    orpa: OrpaConfig = field(default_factory=OrpaConfig)
+    act_ik: ActIkConfig = field(default_factory=ActIkConfig)
+    benchmark: BenchmarkConfig = field(default_factory=BenchmarkConfig)
+
+    @property
+    def sizes(self) -> Sizes:
+        return PRESETS[(self.tier, self.quick)]
+
+    @property
+    def out(self) -> Path:
+        if self.output_dir:
+            return Path(self.output_dir)
+        return Path("outputs/pipeline") / self.tier / (SHORT_NAME[self.task] + ("_quick" if self.quick else ""))
+
+    @property
+    def short(self) -> str:
+        return SHORT_NAME[self.task]
+
+
+def validate(cfg: PipelineConfig) -> None:
+    """Raise ValueError naming the flag, before any stage runs."""
+    if cfg.task not in TASKS:
+        raise ValueError(f"unknown --task={cfg.task!r}; use one of {list(TASKS)}")
+    if cfg.tier not in TIERS:
+        raise ValueError(f"unknown --tier={cfg.tier!r}; use one of {list(TIERS)}")
+    for name, modes in (("orpa", cfg.orpa.feedback_modes), ("act_ik", cfg.act_ik.feedback_modes)):
+        bad = [m for m in modes if m not in ("discrete", "continuous")]
+        if bad:
+            raise ValueError(f"--{name}.feedback_modes has {bad}; use discrete and/or continuous")
+    for name in ("demos.num_episodes", "act.steps", "corrective.episodes_per_demo", "orpa.steps",
+                 "benchmark.n_episodes"):
+        section, key = name.split(".")
+        value = getattr(getattr(cfg, section), key)
+        if value is not None and value < 1:
+            raise ValueError(f"--{name}={value} must be >= 1 (or leave it unset for the preset's value)")
+    for section in (cfg.demos, cfg.act, cfg.corrective):
+        given = getattr(section, "root", None) or getattr(section, "path", None)
+        if given and not Path(given).exists():
+            flag = "act.path" if section is cfg.act else f"{'demos' if section is cfg.demos else 'corrective'}.root"
+            raise ValueError(f"--{flag}={given} does not exist; give an existing folder or leave it unset")
+
+
+def resolve(cfg: PipelineConfig) -> PipelineConfig:
+    """A copy with every None size filled from the preset (the values the stages run with)."""
+    s = cfg.sizes
+    fill = {
+        "demos": {"num_episodes": s.demos}, "act": {"steps": s.act_steps},
+        "corrective": {"episodes_per_demo": s.corrective_per_demo}, "orpa": {"steps": s.orpa_steps},
+        "benchmark": {"n_episodes": s.benchmark_episodes},
+    }
+    out = replace(cfg)
+    for section, values in fill.items():
+        sub = getattr(cfg, section)
+        setattr(out, section, replace(sub, **{k: v for k, v in values.items() if getattr(sub, k) is None}))
+    return out
+
+
+def config_file(path: str | None, default: str) -> str:
+    """A yaml path as given, or found under the checkout when relative and not in the working directory."""
+    p = Path(path or default)
+    if not p.is_absolute() and not p.exists() and (REPO_ROOT / p).exists():
+        p = REPO_ROOT / p
+    if not p.exists():
+        raise ValueError(f"config file {p} not found; pass an existing yaml (--act.config_path / --orpa.config_path)")
+    return str(p)
+

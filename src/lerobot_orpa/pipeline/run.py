@@ -1,0 +1,88 @@
+"""Run the stages in order: skip the complete ones, run the others as subprocesses, log and mark each success."""
+
+from __future__ import annotations
+
+import json
+import os
+import shlex
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from lerobot_orpa.pipeline.config import PipelineConfig
+from lerobot_orpa.pipeline.stages import Stage
+
+MARKERS = ".pipeline"  # <output_dir>/.pipeline/<stage>.json: written only after a stage succeeded
+
+
+class StageError(RuntimeError):
+    """A stage failed or its output cannot be used; the message names the stage, its log and the fix."""
+
+
+def run_pipeline(cfg: PipelineConfig, stages: list[Stage]) -> dict[str, str]:
+    """Run (or skip) every stage up to cfg.stop_after; returns stage name -> "ran" | "skipped"."""
+    names = [s.name for s in stages]
+    if cfg.stop_after is not None and cfg.stop_after not in names:
+        raise ValueError(f"--stop_after={cfg.stop_after!r} is no stage; use one of {names}")
+    if cfg.stop_after is not None:
+        stages = stages[: names.index(cfg.stop_after) + 1]
+    out = cfg.out
+    (out / "logs").mkdir(parents=True, exist_ok=True)
+    (out / MARKERS).mkdir(exist_ok=True)
+    done = {}
+    for i, stage in enumerate(stages, 1):
+        head = f"[{i}/{len(stages)}] {stage.name}"
+        problem = stage.problem()
+        if problem is None:
+            origin = "" if (out / MARKERS / f"{stage.name}.json").exists() else ", made outside the pipeline"
+            print(f"{head}: complete{origin}, skipped ({stage.output})", flush=True)
+            done[stage.name] = "skipped"
+            continue
+        if stage.command is None:
+            raise StageError(f"{stage.name}: the output you gave cannot be used: {problem}")
+        if stage.final is not None and stage.final.exists():
+            raise StageError(
+                f"{stage.name}: {stage.final} exists but is not complete ({problem}); remove it to rebuild it, "
+                "or point the pipeline elsewhere (--output_dir, or the stage's own path flag)"
+            )
+        _run(stage, head, out)
+        problem = stage.problem()
+        if problem is not None:
+            raise StageError(f"{stage.name}: the command succeeded but its output is not complete: {problem}")
+        done[stage.name] = "ran"
+    return done
+
+
+def _run(stage: Stage, head: str, out: Path) -> None:
+    command = [str(c) for c in stage.command()]
+    log = out / "logs" / f"{stage.name}.log"
+    print(f"{head}: {shlex.join(command)}\n{' ' * len(head)}  log: {log}", flush=True)
+    if stage.staging is not None and stage.staging.exists():
+        shutil.rmtree(stage.staging)  # a killed earlier try; nothing else writes there
+    start = time.perf_counter()
+    env = {**os.environ, "HF_HUB_OFFLINE": os.environ.get("HF_HUB_OFFLINE", "1")}
+    env.setdefault("MUJOCO_GL", "egl")
+    env.setdefault("WANDB_MODE", "disabled")
+    with open(log, "wb") as f:
+        proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env)
+        try:
+            while chunk := os.read(proc.stdout.fileno(), 65536):  # tee: the CLI's own progress bars show live
+                sys.stdout.buffer.write(chunk)
+                sys.stdout.buffer.flush()
+                f.write(chunk)
+            rc = proc.wait()
+        except BaseException:
+            proc.kill()
+            proc.wait()
+            raise
+    seconds = time.perf_counter() - start
+    if rc != 0:
+        raise StageError(f"{stage.name} failed (exit {rc}) after {seconds:.0f} s; see {log}")
+    if stage.staging is not None:
+        stage.staging.rename(stage.final)
+    marker = {"stage": stage.name, "command": command, "seconds": round(seconds, 1), "output": str(stage.output),
+              "finished": time.strftime("%Y-%m-%dT%H:%M:%S")}
+    (out / MARKERS / f"{stage.name}.json").write_text(json.dumps(marker, indent=2))
+    print(f"{head}: done in {seconds:.0f} s", flush=True)

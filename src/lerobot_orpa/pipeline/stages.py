@@ -1,0 +1,177 @@
+"""The pipeline's stages: for each, the real CLI it runs, where its output lands and when that output is complete."""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from lerobot_orpa.pipeline.checks import checkpoint_problem, dataset_problem, results_problem
+from lerobot_orpa.pipeline.config import PipelineConfig, config_file
+
+PRETRAINED = Path("checkpoints") / "last" / "pretrained_model"
+# act_ik's make_checkpoint, parsed with draccus.parse: its `python -m` entry (draccus.wrap) cannot read the
+# postponed annotations of that module (`from __future__ import annotations`) in draccus 0.10.
+MAKE_ACT_IK = (
+    "import draccus; from lerobot_orpa.policies.act_ik.make_checkpoint import MakeCheckpointConfig, make_checkpoint; "
+    "print('act_ik checkpoint written to', make_checkpoint(draccus.parse(MakeCheckpointConfig)))"
+)
+
+
+@dataclass
+class Stage:
+    """One step of the pipeline.
+
+    output: what later stages read. problem(): None when output is complete (the stage is then skipped).
+    command(): the CLI to run (built late: it may read an earlier stage's output); None for an output
+    the user supplied, which is never rebuilt. staging: where the CLI writes when it does not stage its
+    own output (lerobot-train); moved to `final` only after the CLI succeeded.
+    """
+
+    name: str
+    output: Path
+    problem: Callable[[], str | None]
+    command: Callable[[], list[str]] | None
+    staging: Path | None = None
+    final: Path | None = None
+
+
+def cli(name: str) -> str:
+    """A console script of this environment (the venv the pipeline runs in), else the one on PATH."""
+    local = Path(sys.executable).parent / name
+    return str(local) if local.exists() else name
+
+
+def _flags(**kwargs) -> list[str]:
+    return [f"--{k}={_value(v)}" for k, v in kwargs.items() if v is not None]
+
+
+def _value(v) -> str:
+    if isinstance(v, bool):
+        return str(v).lower()
+    if isinstance(v, list | tuple):
+        return "[" + ",".join(map(str, v)) + "]"
+    return str(v)
+
+
+def chunk_size(act_checkpoint: Path) -> int:
+    """The base ACT's chunk length: the corrective dataset's perturbed chunks must have it."""
+    return int(json.loads((act_checkpoint / "config.json").read_text())["chunk_size"])
+
+
+def build(cfg: PipelineConfig) -> list[Stage]:
+    """The stages in order, for a config whose sizes are resolved (config.resolve)."""
+    out, s, vision = cfg.out, cfg.sizes, cfg.tier == "vision"
+    height, width = s.image_size
+
+    demos_root = Path(cfg.demos.root) if cfg.demos.root else out / "demos"
+    demos_id = cfg.demos.repo_id or f"local/orpa_{cfg.short}_demos"
+    images = ["--images=true", "--cameras=[top]", f"--height={height}", f"--width={width}"] if vision else []
+    stages = [Stage(
+        "demos", demos_root, lambda: dataset_problem(demos_root, demos_id),
+        None if cfg.demos.root else lambda: [
+            cli("lerobot-orpa-sim-record"),
+            *_flags(task=cfg.task, repo_id=demos_id, root=demos_root, num_episodes=cfg.demos.num_episodes,
+                    seed=cfg.demos.seed, num_workers=cfg.demos.num_workers),
+            *images, *cfg.demos.args,
+        ],
+    )]
+
+    act_ckpt = Path(cfg.act.path) if cfg.act.path else out / "act" / PRETRAINED
+    stages.append(_train(
+        "act", out / "act", act_ckpt, cfg.act.steps, given=cfg.act.path is not None,
+        args=lambda staging: [
+            cli("lerobot-train"),
+            f"--config_path={config_file(cfg.act.config_path, f'configs/policy/act_{cfg.tier}.yaml')}",
+            *_flags(**{"dataset.repo_id": demos_id, "dataset.root": demos_root, "output_dir": staging,
+                       "steps": cfg.act.steps, "save_freq": cfg.act.steps}),
+            *s.act_args, *cfg.act.args,
+        ],
+    ))
+
+    corrective_root = Path(cfg.corrective.root) if cfg.corrective.root else out / "corrective"
+    corrective_id = cfg.corrective.repo_id or f"local/orpa_{cfg.short}_corrective"
+    c = cfg.corrective
+    stages.append(Stage(
+        "corrective", corrective_root, lambda: dataset_problem(corrective_root, corrective_id),
+        None if c.root else lambda: [
+            cli("lerobot-orpa-perturb"),
+            *_flags(**{"source.repo_id": demos_id, "source.root": demos_root}, repo_id=corrective_id,
+                    root=corrective_root, task=cfg.task, mode=c.mode, directions=c.directions,
+                    magnitude_min=c.magnitude_min, magnitude_max=c.magnitude_max, arm=c.arm,
+                    good_fraction=c.good_fraction, episodes_per_demo=c.episodes_per_demo, seed=c.seed,
+                    num_workers=c.num_workers, chunk_size=chunk_size(act_ckpt), images=vision),
+            *c.args,
+        ],
+    ))
+
+    checkpoints = {"act": act_ckpt}
+    for mode in cfg.orpa.feedback_modes:
+        run_dir = out / f"orpa_{mode}"
+        checkpoints[f"orpa_{mode}"] = run_dir / PRETRAINED
+        stages.append(_train(
+            f"orpa_{mode}", run_dir, run_dir / PRETRAINED, cfg.orpa.steps, given=False,
+            args=lambda staging, mode=mode: [
+                cli("lerobot-train"),
+                f"--config_path={config_file(cfg.orpa.config_path, f'configs/policy/act_orpa_{cfg.tier}.yaml')}",
+                *_flags(**{"policy.base_policy_path": act_ckpt, "policy.feedback_mode": mode,
+                           "dataset.repo_id": corrective_id, "dataset.root": corrective_root,
+                           "output_dir": staging, "steps": cfg.orpa.steps, "save_freq": cfg.orpa.steps}),
+                *s.orpa_args, *cfg.orpa.args,
+            ],
+        ))
+
+    for mode in cfg.act_ik.feedback_modes:
+        ik_dir = out / f"act_ik_{mode}"
+        checkpoints[f"ik_{mode}"] = ik_dir
+        stages.append(Stage(  # make_checkpoint writes beside --out and moves into place itself
+            f"act_ik_{mode}", ik_dir, lambda ik_dir=ik_dir: checkpoint_problem(ik_dir),
+            lambda ik_dir=ik_dir, mode=mode: [
+                sys.executable, "-c", MAKE_ACT_IK,
+                *_flags(base=act_ckpt, out=ik_dir, offset_size=cfg.act_ik.offset_size,
+                        rotation_size=cfg.act_ik.rotation_size, feedback_mode=mode),
+            ],
+        ))
+
+    bench_dir = out / "benchmark"  # lerobot-orpa-benchmark writes results.json last, atomically, and resumes a folder
+    stages.append(Stage(
+        "benchmark", bench_dir / "results.json", lambda: results_problem(bench_dir / "results.json"),
+        lambda: [cli("lerobot-orpa-benchmark"), f"--config_path={_benchmark_config(cfg, checkpoints, bench_dir)}",
+                 *cfg.benchmark.args],
+    ))
+    return stages
+
+
+def _train(name: str, run_dir: Path, ckpt: Path, steps: int, given: bool, args) -> Stage:
+    """A lerobot-train stage: it refuses an existing --output_dir, so it trains in a staging folder."""
+    staging = run_dir.parent / f".{run_dir.name}.partial"
+    return Stage(
+        name, ckpt, lambda: checkpoint_problem(ckpt, None if given else steps),
+        None if given else lambda: args(staging), staging=staging, final=run_dir,
+    )
+
+
+def _benchmark_config(cfg: PipelineConfig, checkpoints: dict[str, Path], bench_dir: Path) -> Path:
+    """lerobot-orpa-benchmark's config file for this run's checkpoints (kept beside the outputs)."""
+    device = cfg.benchmark.device or ("cpu" if cfg.tier == "state" else _auto_device())
+    data = {
+        "tasks": [{"task": cfg.task, "checkpoints": {k: str(v) for k, v in checkpoints.items()}}],
+        "conditions": cfg.benchmark.conditions,
+        "n_episodes": cfg.benchmark.n_episodes,
+        "seed": cfg.benchmark.seed,
+        "tier": cfg.tier,
+        "device": device,
+        "output_dir": str(bench_dir),
+        "quick": cfg.quick,
+    }
+    path = cfg.out / "benchmark_config.json"
+    path.write_text(json.dumps(data, indent=2))
+    return path
+
+
+def _auto_device() -> str:
+    import torch
+
+    return "cuda" if torch.cuda.is_available() else "cpu"
