@@ -40,6 +40,8 @@ METHODS: dict[str, Method] = {
 FAILURE_CONDITIONS = tuple(c for c in CONDITIONS if c != "none")
 TIERS = {"state": "state", "vision": "pixels_agent_pos"}  # --tier -> the env's obs_type
 
+QUICK = {"n_episodes": 2, "episode_length": 100, "batch_size": 2, "max_episodes_rendered": 0, "magnitude_bins": 2}
+
 
 @dataclass
 class TaskCheckpoints:
@@ -62,7 +64,11 @@ class BenchmarkConfig:
     batch_size: lerobot's SyncVectorEnv size (rollouts run through lerobot-eval's eval_policy_all).
     max_episodes_rendered: lerobot-eval videos kept per cell (the first episodes), top camera at
         video_height x video_width on the state tier; 0 = none.
-    quick: a CI preset: 2 episodes per cell, 100-step episodes, batch 2, 1 video per cell, 2 bins.
+    output_dir: results.json, table.txt, success_vs_magnitude.png, episodes.json (per episode), run.json
+        (timing, skipped methods), videos/<task>/<condition>/<method>/, reference_cache/.
+    quick: a CI preset (QUICK) for the fields left at their defaults: 2 episodes per cell, 100-step
+        episodes, batch 2, no videos, 2 magnitude bins.
+    use_async_envs: lerobot's AsyncVectorEnv (one process per sub-env) instead of SyncVectorEnv.
     """
 
     tasks: list[TaskCheckpoints] = field(default_factory=list)
@@ -80,19 +86,23 @@ class BenchmarkConfig:
     failure_seed: int = 0
     operator: OperatorConfig = field(default_factory=OperatorConfig)
     batch_size: int = 10
+    use_async_envs: bool = False
     episode_length: int = 400
     tier: str = "state"
     max_episodes_rendered: int = 2
     video_height: int = 240
     video_width: int = 320
     device: str = "cpu"
+    num_threads: int = 1  # torch CPU threads for inference
     output_dir: str | None = None
     quick: bool = False
 
     def __post_init__(self):
-        if self.quick:
-            self.n_episodes, self.episode_length, self.batch_size = 2, 100, 2
-            self.max_episodes_rendered, self.magnitude_bins = min(self.max_episodes_rendered, 1), 2
+        if self.quick:  # only fields left at their defaults take the preset's value
+            defaults = BenchmarkConfig()
+            for name, value in QUICK.items():
+                if getattr(self, name) == getattr(defaults, name):
+                    setattr(self, name, value)
 
     def validate(self) -> None:
         """Raise ValueError naming the flag for input that cannot work, before anything runs."""

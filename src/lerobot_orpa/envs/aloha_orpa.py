@@ -10,6 +10,11 @@ right gripper still holds it (info["cube_held_by_left"] gives the strict check o
 
 from __future__ import annotations
 
+import hashlib
+import os
+import tempfile
+from pathlib import Path
+
 import cv2
 import gymnasium as gym
 import numpy as np
@@ -22,6 +27,10 @@ from lerobot_orpa.envs.configuration_aloha_orpa import OBS_TYPES
 from lerobot_orpa.sim import TRANSFER_CUBE, AlohaSim, scripted_trajectory
 from lerobot_orpa.sim.tasks import ENV_STATE_DIM
 
+# Reference grip poses per (task, true object pose, arm), shared by every env of the process: a benchmark
+# evaluates many methods and conditions on the same seeds, and each plan costs ~1-2 s.
+_REFERENCES: dict[tuple, tuple[np.ndarray, int]] = {}
+_MAX_REFERENCES = 4096
 
 
 def _as_config(cls, value):
@@ -41,6 +50,7 @@ class AlohaOrpaGymEnv(gym.Env):
         observation_width: int = 640,
         render_quality: str = "fast",
         render_mode: str | None = "rgb_array",
+        reference_cache_dir: str | None = None,
     ):
         super().__init__()
         if obs_type not in OBS_TYPES:
@@ -58,7 +68,7 @@ class AlohaOrpaGymEnv(gym.Env):
         self._sim = AlohaSim(task, cameras, observation_height, observation_width, render_quality)
         self._shadow: AlohaSim | None = None  # replays the reference for the operator
         self._kinematics = None
-        self._references: dict[tuple, tuple[np.ndarray, int]] = {}
+        self._cache_dir = Path(reference_cache_dir) if reference_cache_dir else None
 
         obs = {
             "agent_pos": spaces.Box(-1000.0, 1000.0, (14,), np.float64),
@@ -83,14 +93,29 @@ class AlohaOrpaGymEnv(gym.Env):
     def _reference(self, episode) -> tuple[np.ndarray, int]:
         """The arm's grip pose per step of the scripted demo for the true object pose, up to its grasp.
 
-        Planning costs ~1-2 s, so the last few are kept (check_env and reruns reset the same seeds).
+        Planned once per (task, pose, arm) per process, and once per reference_cache_dir if one is given.
         """
-        key = (episode.object_pose.tobytes(), episode.arm)
-        if key not in self._references:
-            if len(self._references) >= 8:
-                self._references.pop(next(iter(self._references)))
-            self._references[key] = self._plan_reference(episode)
-        return self._references[key]
+        key = (self.task, episode.object_pose.tobytes(), episode.arm)
+        if key in _REFERENCES:
+            return _REFERENCES[key]
+        path = None
+        if self._cache_dir is not None:
+            path = self._cache_dir / f"{hashlib.sha1(repr(key).encode()).hexdigest()}.npz"
+        if path is not None and path.exists():
+            with np.load(path) as f:
+                value = (f["poses"], int(f["grasp"]))
+        else:
+            value = self._plan_reference(episode)
+            if path is not None:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                fd, tmp = tempfile.mkstemp(suffix=".npz", dir=path.parent)
+                with os.fdopen(fd, "wb") as f:
+                    np.savez(f, poses=value[0], grasp=value[1])
+                os.replace(tmp, path)  # atomic: a concurrent reader never sees half a file
+        if len(_REFERENCES) >= _MAX_REFERENCES:
+            _REFERENCES.pop(next(iter(_REFERENCES)))
+        _REFERENCES[key] = value
+        return value
 
     def _plan_reference(self, episode) -> tuple[np.ndarray, int]:
         actions = scripted_trajectory(self.task, episode.object_pose)
@@ -150,9 +175,14 @@ class AlohaOrpaGymEnv(gym.Env):
             "is_success": bool(success),
             "feedback_token": TOKEN_ID[self.operator.feedback.token],
             "n_feedback": self.operator.n_feedback,
+            "failure_direction": self.episode.direction,
+            "failure_magnitude": self.episode.magnitude,
+            "failure_arm": self.episode.arm,
         }
         if self.task == TRANSFER_CUBE:
-            info["cube_held_by_left"] = bool(self._sim.cube_held_by_left())
+            # Holding it needs both left fingers on a cube off the table, which gym-aloha scores 4: the
+            # contact scan (as costly as a physics step) only runs then.
+            info["cube_held_by_left"] = bool(success and self._sim.cube_held_by_left())
         return info
 
     def render(self) -> np.ndarray | None:

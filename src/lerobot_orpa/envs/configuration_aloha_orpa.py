@@ -27,6 +27,8 @@ class AlohaOrpaEnv(EnvConfig):
         `pixels_agent_pos` (agent_pos + the top camera at observation_height x observation_width).
     observation_height/width also size the videos lerobot-eval renders; render_quality `fast` turns off
     shadows and MSAA, `faithful` keeps gym-aloha's looks.
+    reference_cache_dir: a folder keeping the operator's reference plans across processes (one small .npz
+    per task, object pose and arm); they are always kept in memory for the process.
     """
 
     task: str | None = "AlohaTransferCube-v0"
@@ -37,6 +39,7 @@ class AlohaOrpaEnv(EnvConfig):
     observation_width: int = 640
     render_quality: str = "fast"
     render_mode: str = "rgb_array"
+    reference_cache_dir: str | None = None
     failure: FailureConfig = field(default_factory=FailureConfig)
     operator: OperatorConfig = field(default_factory=OperatorConfig)
     features: dict[str, PolicyFeature] = field(
@@ -84,6 +87,32 @@ class AlohaOrpaEnv(EnvConfig):
         self.features["feedback.vector"] = PolicyFeature(type=FeatureType.STATE, shape=(VECTOR_DIM,))
         self.features["feedback.arm"] = PolicyFeature(type=FeatureType.STATE, shape=(1,))
 
+    def create_envs(self, n_envs: int, use_async_envs: bool = False):
+        """lerobot's default vector env, with each sub-env frozen once its episode ends.
+
+        lerobot-eval steps a batch until its slowest episode ends; frozen sub-envs replay their last step
+        for free, and gymnasium's argument-less autoreset then cannot start (and plan a reference for) a
+        random episode nobody evaluates.
+        """
+        from functools import partial
+
+        import gymnasium as gym
+        from gymnasium.vector import AutoresetMode
+        from lerobot.envs.utils import freeze_after_episode_end
+
+        import lerobot_orpa.envs  # noqa: F401  (registers the gym ids)
+
+        make_one = freeze_after_episode_end(
+            partial(gym.make, self.gym_id, disable_env_checker=self.disable_env_checker, **self.gym_kwargs)
+        )
+        if use_async_envs and n_envs > 1:
+            vec = gym.vector.AsyncVectorEnv(
+                [make_one] * n_envs, autoreset_mode=AutoresetMode.SAME_STEP, context="forkserver"
+            )
+        else:
+            vec = gym.vector.SyncVectorEnv([make_one] * n_envs, autoreset_mode=AutoresetMode.SAME_STEP)
+        return {self.type: {0: vec}}
+
     @property
     def package_name(self) -> str:
         """Imported by lerobot if the gym id is unknown; importing it registers the ids."""
@@ -103,5 +132,6 @@ class AlohaOrpaEnv(EnvConfig):
             "observation_width": self.observation_width,
             "render_quality": self.render_quality,
             "render_mode": self.render_mode,
+            "reference_cache_dir": self.reference_cache_dir,
             "max_episode_steps": self.episode_length,
         }

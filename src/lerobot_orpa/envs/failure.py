@@ -33,7 +33,9 @@ class FailureConfig:
     """What goes wrong in each episode.
 
     directions: words of docs/CONVENTIONS.md; one is drawn per episode.
-    magnitude_min/max: the vector's length, metres for translation words, radians for rotation words.
+    magnitude_min/max: the vector's length, metres for translation words (and for rotation words, in
+        radians, unless rotation_magnitude_min/max are given).
+    rotation_magnitude_min/max: radians for rotation words, so one config can mix cm and tenths of a radian.
     arm: the arm at fault, or `any` to draw it per episode.
     seed: varies direction/magnitude/arm independently of the object pose (which follows the reset seed).
     """
@@ -42,6 +44,8 @@ class FailureConfig:
     directions: list[str] = field(default_factory=lambda: ["too_left", "too_right", "too_far", "too_close"])
     magnitude_min: float = 0.02
     magnitude_max: float = 0.03
+    rotation_magnitude_min: float | None = None
+    rotation_magnitude_max: float | None = None
     arm: str = "any"
     seed: int = 0
 
@@ -65,8 +69,21 @@ class FailureConfig:
                 f"env.failure.magnitude_min={self.magnitude_min}, magnitude_max={self.magnitude_max}; "
                 "need 0 <= magnitude_min <= magnitude_max"
             )
+        rot_min, rot_max = self.rotation_range
+        if not 0 <= rot_min <= rot_max:
+            raise ValueError(
+                f"env.failure.rotation_magnitude_min={rot_min}, rotation_magnitude_max={rot_max}; "
+                "need 0 <= rotation_magnitude_min <= rotation_magnitude_max"
+            )
         if self.arm not in FAILURE_ARMS:
             raise ValueError(f"env.failure.arm={self.arm!r}; use one of {list(FAILURE_ARMS)}")
+
+
+    @property
+    def rotation_range(self) -> tuple[float, float]:
+        lo = self.magnitude_min if self.rotation_magnitude_min is None else self.rotation_magnitude_min
+        hi = self.magnitude_max if self.rotation_magnitude_max is None else self.rotation_magnitude_max
+        return lo, hi
 
 
 @dataclass
@@ -144,7 +161,8 @@ def draw_episode(config: FailureConfig, task: str, seed: int) -> FailureEpisode:
     pose = sample_object_pose(task, np.random.default_rng(seed))
     rng = np.random.default_rng([config.seed, seed])
     direction = config.directions[int(rng.integers(len(config.directions)))]
-    magnitude = float(rng.uniform(config.magnitude_min, config.magnitude_max))
+    low, high = (config.magnitude_min, config.magnitude_max) if direction in TRANSLATIONS else config.rotation_range
+    magnitude = float(rng.uniform(low, high))
     arm = ("left", "right")[int(rng.integers(2))] if config.arm == "any" else config.arm
     if config.condition == "object_shift":
         pose = shift_beyond_range(pose, task, arm, direction, magnitude)

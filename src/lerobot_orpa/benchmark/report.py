@@ -1,0 +1,85 @@
+"""Table II as text (rows = methods, columns = task x condition) and the success-vs-magnitude plot."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from lerobot_orpa.benchmark.stats import binned_rates, magnitude_bins
+
+TASK_SHORT = {"AlohaTransferCube-v0": "Transfer", "AlohaInsertion-v0": "Insertion"}
+
+
+def method_label(row: dict) -> str:
+    if row["feedback"] == "none":
+        return row["method"]
+    data = "T+R" if row["data_type"] == "translation+rotation" else "T"
+    return f"{row['method']} ({data}, {row['feedback']})"
+
+
+def format_table(rows: list[dict], skipped: list[tuple[str, str, str]] = ()) -> str:
+    """Success % with the Wilson 95% interval per cell; `-` where a method was not evaluated."""
+    columns = list(dict.fromkeys((r["task"], r["condition"]) for r in rows))
+    labels = list(dict.fromkeys(method_label(r) for r in rows))
+    cells = {(method_label(r), r["task"], r["condition"]): r for r in rows}
+    headers = [f"{TASK_SHORT.get(t, t)}/{c}" for t, c in columns]
+    width = max([len(h) for h in headers] + [16])
+    first = max([len(x) for x in labels] + [6])
+    lines = ["Method".ljust(first) + " | " + " | ".join(h.center(width) for h in headers)]
+    lines.append("-" * len(lines[0]))
+    for label in labels:
+        text = []
+        for task, cond in columns:
+            r = cells.get((label, task, cond))
+            if r is None:
+                text.append("-".center(width))
+            else:
+                lo, hi = r["ci95"]
+                text.append(f"{100 * r['success_rate']:.0f}% [{100 * lo:.0f},{100 * hi:.0f}]".center(width))
+        lines.append(label.ljust(first) + " | " + " | ".join(text))
+    n = sorted({r["n_episodes"] for r in rows})
+    lines.append(f"success % [Wilson 95% CI], n = {', '.join(map(str, n))} episodes per cell")
+    for task, method, why in skipped:
+        lines.append(f"skipped: {method} on {task} ({why})")
+    return "\n".join(lines)
+
+
+def plot_success_vs_magnitude(episodes: list[dict], ranges: dict[str, tuple[float, float]], n_bins: int,
+                              path: Path) -> dict:
+    """Success rate per magnitude bin, per method, one panel per (task, failure condition).
+
+    Only translation-word episodes are plotted (metres); the binned numbers are returned for the log.
+    ranges: unit ("m" / "rad") -> the configured magnitude range.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    eps = [e for e in episodes if e["condition"] != "none" and e["unit"] == "m"]
+    panels = list(dict.fromkeys((e["task"], e["condition"]) for e in eps)) or [("no failure episodes", "")]
+    edges = magnitude_bins(*ranges["m"], n_bins)
+    fig, axes = plt.subplots(1, len(panels), figsize=(4 * len(panels), 3.4), squeeze=False)
+    binned = {}
+    for ax, (task, cond) in zip(axes[0], panels, strict=True):
+        for label in dict.fromkeys(e["label"] for e in eps):
+            sel = [e for e in eps if e["task"] == task and e["condition"] == cond and e["label"] == label]
+            if not sel:
+                continue
+            bins = binned_rates([e["magnitude"] for e in sel], [e["success"] for e in sel], edges)
+            binned[f"{task}/{cond}/{label}"] = bins
+            xs = [100 * sum(b["magnitude"]) / 2 for b in bins if b["n_episodes"]]
+            ys = [100 * b["success_rate"] for b in bins if b["n_episodes"]]
+            ax.plot(xs, ys, marker="o", label=label)
+        ax.set_title(f"{TASK_SHORT.get(task, task)} / {cond}", fontsize=9)
+        ax.set_xlabel("perturbation magnitude (cm)")
+        ax.set_ylim(-5, 105)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("success rate (%)")
+    handles, names = axes[0][0].get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, names, loc="lower center", ncol=min(3, len(names)), fontsize=8)
+    fig.tight_layout(rect=(0, 0.18, 1, 1))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return binned

@@ -1,0 +1,247 @@
+"""Evaluates every cell of Table II through lerobot-eval's own rollout code (eval_policy_all).
+
+Per (task, method): the checkpoint is loaded once with lerobot's make_policy / make_pre_post_processors
+(pretrained_path); per condition an `aloha_orpa` vector env comes from lerobot's make_env. All cells use the
+same seeds, and the operator's reference plans are cached per (task, object pose, arm) in memory and under
+<output_dir>/reference_cache, so each is planned once for the whole table.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import shlex
+import subprocess
+import sys
+import tempfile
+import time
+from contextlib import nullcontext
+from dataclasses import asdict, replace
+from datetime import datetime
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from lerobot_orpa.benchmark.config import METHODS, TIERS, BenchmarkConfig, Method
+from lerobot_orpa.benchmark.report import format_table, method_label, plot_success_vs_magnitude
+from lerobot_orpa.benchmark.stats import wilson_interval
+from lerobot_orpa.envs.failure import OBJECT_SHIFT_DIRECTIONS, FailureConfig, draw_episode
+from lerobot_orpa.feedback import TRANSLATIONS
+
+IMAGE_KEY = "observation.images.top"
+
+
+def _versions() -> dict:
+    out = {"python": platform.python_version()}
+    for dist in ("lerobot", "torch", "mujoco", "gym-aloha", "mink", "gymnasium", "lerobot_policy_act_orpa"):
+        try:
+            out[dist] = version(dist)
+        except PackageNotFoundError:
+            out[dist] = None
+    try:
+        out["git_commit"] = subprocess.run(
+            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=Path(__file__).parent, check=True
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        out["git_commit"] = None
+    return out
+
+
+def _write_json(path: Path, data) -> None:
+    """Written beside the target and moved into place: a killed run never leaves half a file."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    with os.fdopen(fd, "w") as f:
+        json.dump(data, f, indent=2)
+    os.replace(tmp, path)
+
+
+def directions_for(cfg: BenchmarkConfig, method: Method, condition: str) -> list[str]:
+    words = list(cfg.directions) + (list(cfg.rotation_directions) if method.rotation else [])
+    if condition == "object_shift":
+        words = [w for w in words if w in OBJECT_SHIFT_DIRECTIONS]
+    return words
+
+
+def env_config(cfg: BenchmarkConfig, task: str, condition: str, method: Method, image_hw, cache_dir: Path):
+    from lerobot_orpa.envs import AlohaOrpaEnv
+
+    failure = FailureConfig(
+        condition=condition,
+        directions=directions_for(cfg, method, condition),
+        magnitude_min=cfg.magnitude_min,
+        magnitude_max=cfg.magnitude_max,
+        rotation_magnitude_min=cfg.rotation_magnitude_min,
+        rotation_magnitude_max=cfg.rotation_magnitude_max,
+        arm=cfg.arm,
+        seed=cfg.failure_seed,
+    )
+    mode = method.feedback if method.feedback != "none" else cfg.operator.mode
+    height, width = image_hw or (cfg.video_height, cfg.video_width)
+    return AlohaOrpaEnv(
+        task=task,
+        obs_type=TIERS[cfg.tier],
+        episode_length=cfg.episode_length,
+        observation_height=height,
+        observation_width=width,
+        render_mode="rgb_array" if (cfg.max_episodes_rendered or cfg.tier == "vision") else None,
+        failure=failure,
+        operator=replace(cfg.operator, mode=mode),
+        reference_cache_dir=str(cache_dir),
+    )
+
+
+def load_method(path: str, key: str, method: Method, device: str, env_cfg):
+    """The checkpoint as lerobot-eval loads it; refuses a checkpoint of the wrong type or feedback mode."""
+    from lerobot.configs.policies import PreTrainedConfig
+    from lerobot.policies import make_policy, make_pre_post_processors
+
+    if not (Path(path) / "config.json").is_file():
+        raise FileNotFoundError(f"checkpoints.{key}={path} has no config.json; give a saved policy folder")
+    policy_cfg = PreTrainedConfig.from_pretrained(path)
+    policy_cfg.pretrained_path = Path(path)
+    policy_cfg.device = device
+    if policy_cfg.type not in method.policy_types:
+        raise ValueError(f"checkpoints.{key}={path} is a {policy_cfg.type!r} policy; {key} needs {method.policy_types}")
+    mode = getattr(policy_cfg, "feedback_mode", None)
+    if method.feedback != "none" and mode not in (method.feedback, "both"):
+        raise ValueError(f"checkpoints.{key}={path} reads feedback_mode={mode!r}; {key} gives {method.feedback} feedback")
+    policy = make_policy(cfg=policy_cfg, env_cfg=env_cfg)
+    policy.eval()
+    pre, post = make_pre_post_processors(
+        policy_cfg=policy_cfg,
+        pretrained_path=path,
+        preprocessor_overrides={"device_processor": {"device": device}},
+    )
+    return policy, pre, post, policy_cfg
+
+
+def _image_hw(policy_cfg) -> tuple[int, int] | None:
+    feature = policy_cfg.input_features.get(IMAGE_KEY)
+    return tuple(feature.shape[1:]) if feature is not None else None
+
+
+def evaluate_cell(cfg, task, condition, key, policy, pre, post, env_cfg, videos_dir: Path) -> tuple[dict, float]:
+    """n_episodes on seeds cfg.seed.. through lerobot-eval's eval_policy_all: its per-episode metrics, seconds."""
+    from lerobot.envs import make_env, make_env_pre_post_processors
+    from lerobot.scripts.lerobot_eval import eval_policy_all
+    from lerobot.utils.random_utils import set_seed
+
+    set_seed(cfg.seed)
+    envs = make_env(env_cfg, n_envs=min(cfg.batch_size, cfg.n_episodes), use_async_envs=cfg.use_async_envs)
+    env_pre, env_post = make_env_pre_post_processors(env_cfg=env_cfg, policy_cfg=policy.config)
+    start = time.perf_counter()
+    with torch.no_grad(), nullcontext():
+        info = eval_policy_all(
+            envs=envs,
+            policy=policy,
+            env_preprocessor=env_pre,
+            env_postprocessor=env_post,
+            preprocessor=pre,
+            postprocessor=post,
+            n_episodes=cfg.n_episodes,
+            max_episodes_rendered=cfg.max_episodes_rendered,
+            videos_dir=videos_dir if cfg.max_episodes_rendered else None,
+            start_seed=cfg.seed,
+        )
+    metrics = info["per_task"][0]["metrics"]
+    if len(metrics["successes"]) != cfg.n_episodes:
+        raise RuntimeError(f"eval_policy_all returned {len(metrics['successes'])} episodes for {task}/{condition}/{key}")
+    return metrics, time.perf_counter() - start
+
+
+def _cell_row(task, method: Method, condition, cfg, successes) -> dict:
+    n, k = len(successes), int(sum(successes))
+    lo, hi = wilson_interval(k, n)
+    if condition == "none":
+        magnitude = [0.0, 0.0]
+    else:
+        magnitude = [cfg.magnitude_min, cfg.magnitude_max]
+    row = {
+        "task": task,
+        "method": method.name,
+        "feedback": method.feedback,
+        "data_type": method.data_type,
+        "condition": condition,
+        "magnitude": magnitude,
+        "tier": cfg.tier,
+        "n_episodes": n,
+        "n_success": k,
+        "success_rate": k / n,
+        "ci95": [lo, hi],
+        "seeds": [cfg.seed, cfg.seed + n - 1],
+    }
+    if method.rotation and condition != "none":
+        row["rotation_magnitude"] = [cfg.rotation_magnitude_min, cfg.rotation_magnitude_max]
+    return row
+
+
+def run_benchmark(cfg: BenchmarkConfig) -> Path:
+    import lerobot_orpa  # noqa: F401  (registers act_orpa, act_ik and aloha_orpa)
+
+    cfg.validate()
+    out = Path(cfg.output_dir or f"outputs/benchmark/{datetime.now():%Y-%m-%d_%H-%M-%S}")
+    if (out / "results.json").exists():
+        raise FileExistsError(f"--output_dir={out} already holds a results.json; give a new folder or remove it")
+    out.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(max(1, cfg.num_threads))
+    conditions = ["none"] + [c for c in cfg.conditions if not (cfg.tier == "vision" and c == "perception_offset")]
+    skipped = []
+    if cfg.tier == "vision" and "perception_offset" in cfg.conditions:
+        skipped.append(("all tasks", "perception_offset", "state tier only, see docs/env.md"))
+    plan = []
+    for t in cfg.tasks:
+        for key, method in METHODS.items():
+            if key in t.checkpoints and t.checkpoints[key]:
+                plan.append((t.task, key, method, t.checkpoints[key]))
+            else:
+                skipped.append((t.task, key, "no checkpoint given"))
+    rows, episodes, timing = [], [], []
+    progress = tqdm(total=len(plan) * len(conditions), desc="benchmark cells", unit="cell")
+    for task, key, method, path in plan:
+        probe = env_config(cfg, task, "none", method, None, out / "reference_cache")
+        policy, pre, post, policy_cfg = load_method(path, key, method, cfg.device, probe)
+        for condition in conditions:
+            progress.set_postfix_str(f"{task} {key} {condition}")
+            env_cfg = env_config(cfg, task, condition, method, _image_hw(policy_cfg), out / "reference_cache")
+            videos = out / "videos" / task / condition / key
+            metrics, seconds = evaluate_cell(cfg, task, condition, key, policy, pre, post, env_cfg, videos)
+            successes = [bool(s) for s in metrics["successes"]]
+            row = _cell_row(task, method, condition, cfg, successes)
+            rows.append(row)
+            timing.append({"task": task, "method": key, "condition": condition, "seconds": seconds,
+                           "seconds_per_episode": seconds / cfg.n_episodes})
+            for i, success in enumerate(successes):
+                ep = draw_episode(env_cfg.failure, task, cfg.seed + i)
+                episodes.append({
+                    "task": task, "method": key, "label": method_label(row), "condition": condition,
+                    "seed": cfg.seed + i, "success": success, "sum_reward": metrics["sum_rewards"][i],
+                    "max_reward": metrics["max_rewards"][i], "direction": ep.direction,
+                    "unit": "m" if ep.direction in TRANSLATIONS else "rad",
+                    "magnitude": ep.magnitude if condition != "none" else 0.0, "arm": ep.arm,
+                })
+            progress.update()
+        del policy
+    progress.close()
+
+    table = format_table(rows, skipped)
+    print(table)
+    binned = plot_success_vs_magnitude(
+        episodes, {"m": (cfg.magnitude_min, cfg.magnitude_max)}, cfg.magnitude_bins, out / "success_vs_magnitude.png"
+    )
+    (out / "table.txt").write_text(table + "\n")
+    _write_json(out / "episodes.json", episodes)
+    _write_json(out / "run.json", {
+        "config": asdict(cfg),
+        "skipped": [{"task": t, "method": m, "reason": why} for t, m, why in skipped],
+        "timing": timing,
+        "total_seconds": sum(t["seconds"] for t in timing),
+        "by_magnitude": binned,
+    })
+    command = shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]])
+    _write_json(out / "results.json", {"rows": rows, "command": command, "versions": _versions()})
+    print(f"results: {out / 'results.json'}  plot: {out / 'success_vs_magnitude.png'}")
+    return out
