@@ -19,6 +19,9 @@ from lerobot_orpa.kinematics.layout import ARM_JOINTS, ARMS, check_arm, check_ve
 # finger pads, the same point as lerobot_orpa.sim's gripper_pose (tests/test_kinematics.py checks they agree).
 GRIP_POINT = (0.13, 0.0, 0.0)
 MAX_STEP = 0.2  # rad per solver iteration
+FULL_ORIENTATION, SOFT_ORIENTATION = 0.5, 0.05  # orientation weights relative to position (1 per m)
+SOFT_ROT_TOLERANCE = 0.05  # rad
+ACCEPT_POS = 1e-3  # m: the most a solution may miss by once the iterations run out
 DAMPING = 1e-6  # Levenberg-Marquardt; more makes convergence crawl near the wrist singularity
 MJCF = ASSETS_DIR / "bimanual_viperx_transfer_cube.xml"
 
@@ -49,13 +52,12 @@ class AlohaKinematics:
         self.max_iters = max_iters
         self._config = mink.Configuration(self.model)
         self._limits = [mink.ConfigurationLimit(self.model)]
-        # (arm, orientation given?) -> task; without an orientation target only the position is solved.
+        # (arm, orientation weight) -> task: 0 solves the position only; SOFT_ORIENTATION is the fallback
+        # when the exact pose is out of the joint limits.
         self._tasks = {
-            (arm, full): mink.FrameTask(
-                f"{arm}_grip", "site", position_cost=1.0, orientation_cost=0.5 if full else 0.0, lm_damping=1e-3
-            )
+            (arm, w): mink.FrameTask(f"{arm}_grip", "site", position_cost=1.0, orientation_cost=w, lm_damping=1e-3)
             for arm in ARMS
-            for full in (True, False)
+            for w in (FULL_ORIENTATION, SOFT_ORIENTATION, 0.0)
         }
         self._site = {arm: self.model.site(f"{arm}_grip").id for arm in ARMS}
         self.lower = self.model.jnt_range[:, 0].copy()
@@ -110,27 +112,41 @@ class AlohaKinematics:
         target = mink.SE3.from_rotation_and_translation(rotation, target_pos)
         start = vec if initial is None else check_vector(initial, "initial")
         q = np.clip(self._model_q(start), self.lower, self.upper)
-        solved = self._solve(q, arm, target, full)
+        if not full:
+            solved = self._solve(q, arm, target, 0.0, np.inf)
+        else:
+            try:
+                solved = self._solve(q, arm, target, FULL_ORIENTATION, self.rot_tolerance)
+            except KinematicsError:
+                # e.g. a demo whose wrist sits at its +-pi roll limit: keep the position exact and let the
+                # orientation give by up to SOFT_ROT_TOLERANCE.
+                solved = self._solve(q, arm, target, SOFT_ORIENTATION, SOFT_ROT_TOLERANCE)
         out = vec.copy()
         out[ARM_JOINTS[arm]] = solved[self._model_slice(arm)]
         return out
 
-    def _solve(self, q: np.ndarray, arm: str, target: mink.SE3, full: bool) -> np.ndarray:
-        task = self._tasks[arm, full]
+    def _solve(self, q: np.ndarray, arm: str, target: mink.SE3, weight: float, rot_tolerance: float) -> np.ndarray:
+        task = self._tasks[arm, weight]
         task.set_target(target)
         config = self._config
         config.update(q)
-        pos_err = rot_err = np.inf
+        pos_err = rot_err = last = np.inf
         for _ in range(self.max_iters):
             pos, quat = self._pose(arm)
             pos_err = float(np.linalg.norm(pos - target.translation()))
-            rot_err = float(np.linalg.norm((target.rotation().inverse() @ mink.SO3(quat)).log())) if full else 0.0
-            if pos_err < self.pos_tolerance and rot_err < self.rot_tolerance:
+            rot_err = float(np.linalg.norm((target.rotation().inverse() @ mink.SO3(quat)).log())) if weight else 0.0
+            if pos_err < self.pos_tolerance and rot_err < rot_tolerance:
                 return config.q.copy()
+            err = pos_err + 0.1 * rot_err
+            if last - err < 1e-7:  # stalled (e.g. against a joint limit)
+                break
+            last = err
             v = mink.solve_ik(config, [task], dt=1.0, solver="daqp", damping=DAMPING, limits=self._limits)
             # Cap the Gauss-Newton step: far targets otherwise make it jump across the workspace and stall at a
             # limit. A shortened step of a feasible step stays within the (box) joint limits.
             config.integrate_inplace(v * min(1.0, MAX_STEP / max(np.abs(v).max(), 1e-12)), 1.0)
+        if pos_err < ACCEPT_POS and rot_err < rot_tolerance:
+            return config.q.copy()  # crawling near the wrist singularity, but within the 1 mm contract
         raise KinematicsError(
             f"{arm} grip point cannot reach position {np.round(target.translation(), 4).tolist()} "
             f"(ends {pos_err * 1000:.1f} mm and {rot_err:.3f} rad away within the joint limits); "
