@@ -87,7 +87,7 @@ def build(cfg: PipelineConfig) -> list[Stage]:
             f"--config_path={config_file(cfg.act.config_path, f'configs/policy/act_{cfg.tier}.yaml')}",
             *_flags(**{"dataset.repo_id": demos_id, "dataset.root": demos_root, "output_dir": staging,
                        "steps": cfg.act.steps, "save_freq": cfg.act.steps}),
-            *s.act_args, *cfg.act.args,
+            *(_vision_inputs(height, width) if vision else []), *s.act_args, *cfg.act.args,
         ],
     ))
 
@@ -144,6 +144,14 @@ def build(cfg: PipelineConfig) -> list[Stage]:
     return stages
 
 
+def _vision_inputs(height: int, width: int) -> list[str]:
+    """The vision ACT reads the camera and the joints only: the demos also hold the object pose, which the
+    vision env (obs_type=pixels_agent_pos) does not give and a camera-based policy must not be handed."""
+    features = {"observation.state": {"type": "STATE", "shape": [14]},
+                "observation.images.top": {"type": "VISUAL", "shape": [3, height, width]}}
+    return [f"--policy.input_features={json.dumps(features)}"]
+
+
 def _train(name: str, run_dir: Path, ckpt: Path, steps: int, given: bool, args) -> Stage:
     """A lerobot-train stage: it refuses an existing --output_dir, so it trains in a staging folder."""
     staging = run_dir.parent / f".{run_dir.name}.partial"
@@ -167,6 +175,7 @@ def _benchmark_config(cfg: PipelineConfig, checkpoints: dict[str, Path], bench_d
         "quick": cfg.quick,
     }
     path = cfg.out / "benchmark_config.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(data, indent=2))
     return path
 
