@@ -112,3 +112,31 @@ class FrozenACT:
         config_dict = read_act_config(path)
         return cls(policy=load_act(path, config_dict), config_dict=config_dict, stats=read_base_stats(path))
 
+
+
+@dataclass
+class FrozenACTConfig(PreTrainedConfig):
+    """What every policy built on a frozen ACT configures the same way (act_orpa, act_ik).
+
+    base_policy_path: the ACT checkpoint (folder or Hub id); read once, at first construction. Its config
+        is then kept in `base_config` and its weights in this policy's checkpoint, so a saved checkpoint
+        no longer needs the base folder.
+    """
+
+    base_policy_path: str | None = None
+    base_config: dict[str, Any] | None = None
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.base_config is None:
+            if self.base_policy_path is None:
+                raise ValueError(
+                    f"policy.base_policy_path is not set; {self.type} adapts a pretrained ACT: pass "
+                    "--policy.base_policy_path=<ACT checkpoint folder or Hub id>"
+                )
+            self.base_config = read_act_config(self.base_policy_path)
+
+    @property
+    def normalization_mapping(self) -> dict[str, NormalizationMode]:
+        """The base's mapping: what the base sees is normalized as it was in the base's training."""
+        return {k: NormalizationMode(v) for k, v in self.base_config["normalization_mapping"].items()}

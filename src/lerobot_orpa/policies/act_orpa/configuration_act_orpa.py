@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
-
-from lerobot.configs import NormalizationMode, PreTrainedConfig
+from lerobot.configs import PreTrainedConfig
 from lerobot.optim import AdamConfig
+
+from lerobot_orpa.policies.frozen_base import FrozenACTConfig
 
 FEEDBACK_MODES = ("discrete", "continuous", "both")
 BASE_CHUNK_SOURCES = ("policy", "dataset")
@@ -14,12 +14,10 @@ BASE_CHUNK_SOURCES = ("policy", "dataset")
 
 @PreTrainedConfig.register_subclass("act_orpa")
 @dataclass
-class ActOrpaConfig(PreTrainedConfig):
+class ActOrpaConfig(FrozenACTConfig):
     """Frozen ACT + Feedback Encoder + Policy Updater.
 
-    base_policy_path: the ACT checkpoint (folder or Hub id) to adapt; read once, at first construction.
-        Its config is then kept in `base_config` and its weights in this policy's checkpoint, so a trained
-        ORPA checkpoint no longer needs the base folder.
+    base_policy_path / base_config: the frozen ACT (see FrozenACTConfig).
     feedback_mode: what the encoder reads: the `discrete` token, the `continuous` vector, or `both`.
     use_arm: whether the encoder reads which arm the feedback is for.
     residual_clamp: largest residual per joint, in the action's own units (radians; the gripper's
@@ -30,9 +28,6 @@ class ActOrpaConfig(PreTrainedConfig):
     feedback_vector_scale: metres / radians per unit of the encoder's input, so a 2 cm error is O(1).
     n_heads: the paper's 6 heads cannot divide hidden 128; 8 can.
     """
-
-    base_policy_path: str | None = None
-    base_config: dict[str, Any] | None = None
 
     feedback_mode: str = "discrete"
     use_arm: bool = True
@@ -74,24 +69,10 @@ class ActOrpaConfig(PreTrainedConfig):
             )
         if len(self.feedback_vector_scale) != 6 or min(self.feedback_vector_scale) <= 0:
             raise ValueError("policy.feedback_vector_scale needs 6 positive values (m, m, m, rad, rad, rad)")
-        if self.base_config is None:
-            if self.base_policy_path is None:
-                raise ValueError(
-                    "policy.base_policy_path is not set; ORPA adapts a pretrained ACT: pass "
-                    "--policy.base_policy_path=<ACT checkpoint folder or Hub id>"
-                )
-            from lerobot_orpa.policies.frozen_base import read_act_config
-
-            self.base_config = read_act_config(self.base_policy_path)
 
     @property
     def base_chunk_size(self) -> int:
         return int(self.base_config["chunk_size"])
-
-    @property
-    def normalization_mapping(self) -> dict[str, NormalizationMode]:
-        """The base's mapping: what the base sees is normalized as it was in the base's training."""
-        return {k: NormalizationMode(v) for k, v in self.base_config["normalization_mapping"].items()}
 
     def get_optimizer_preset(self) -> AdamConfig:
         return AdamConfig(lr=self.optimizer_lr, weight_decay=self.optimizer_weight_decay)
