@@ -236,3 +236,42 @@ def test_missing_checkpoints_are_skipped_and_videos_kept(checkpoints, tmp_path):
     assert len(videos) == 2 and all(v.stat().st_size > 0 for v in videos)
     again = benchmark(config, tmp_path, "--quick=true", f"--output_dir={tmp_path / 'out'}")
     assert again.returncode != 0 and "--output_dir" in again.stderr
+
+
+def test_operator_names_the_largest_error_it_has_a_word_for():
+    """A gripper rolled more than it is off (no roll word in the vocabulary) still gets a word, not a crash."""
+    from lerobot_orpa.envs.operator import OperatorConfig, SimulatedOperator
+
+    op = SimulatedOperator(OperatorConfig(mode="continuous"))
+    reference = np.tile([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0], (26, 1))
+    op.reset("right", reference, 25, np.random.default_rng(0))
+    rolled = np.array([np.cos(0.25), np.sin(0.25), 0.0, 0.0])  # 0.5 rad about x
+    fb = op.observe(op.judge_step, np.array([0.02, 0.0, 0.0]), rolled)
+    assert fb.token == "too_right" and fb.vector[3] == pytest.approx(0.5, abs=1e-5)
+
+
+def test_action_offset_reusing_its_correction_stays_within_the_ik_tolerance():
+    from lerobot_orpa.envs.failure import IK_TOLERANCES, ActionOffset
+    from lerobot_orpa.kinematics import AlohaKinematics
+    from lerobot_orpa.sim import sample_object_pose, scripted_trajectory
+
+    task = "AlohaTransferCube-v0"
+    actions = scripted_trajectory(task, sample_object_pose(task, np.random.default_rng(100_000)))[:200]
+    kin = AlohaKinematics(*IK_TOLERANCES)
+    offset = np.array([0.025, 0.0, 0.0, 0.0, 0.0, 0.0])
+    fault = ActionOffset(kin, "right", offset)
+    solves = 0
+    solve = kin.offset_joints
+
+    def counted(*args, **kw):
+        nonlocal solves
+        solves += 1
+        return solve(*args, **kw)
+
+    kin.offset_joints = counted
+    for a in actions:
+        executed = fault(a)
+        moved = kin.fk(executed, "right")[0] - kin.fk(a, "right")[0]
+        assert np.linalg.norm(moved - offset[:3]) < 4e-3
+        np.testing.assert_array_equal(executed[:7], a[:7])  # the other arm is untouched
+    assert solves < len(actions)

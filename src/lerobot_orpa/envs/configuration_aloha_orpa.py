@@ -18,6 +18,14 @@ OBS_TYPES = ("state", "pixels_agent_pos")
 ENV_STATE_DIM = {"AlohaTransferCube-v0": 7, "AlohaInsertion-v0": 14}
 
 
+def _make_one(gym_id: str, **kwargs):
+    """gym.make by a module-level function: an AsyncVectorEnv worker unpickling it imports this package,
+    which registers the gym ids."""
+    import gymnasium as gym
+
+    return gym.make(gym_id, **kwargs)
+
+
 @EnvConfig.register_subclass("aloha_orpa")
 @dataclass
 class AlohaOrpaEnv(EnvConfig):
@@ -100,10 +108,8 @@ class AlohaOrpaEnv(EnvConfig):
         from gymnasium.vector import AutoresetMode
         from lerobot.envs.utils import freeze_after_episode_end
 
-        import lerobot_orpa.envs  # noqa: F401  (registers the gym ids)
-
         make_one = freeze_after_episode_end(
-            partial(gym.make, self.gym_id, disable_env_checker=self.disable_env_checker, **self.gym_kwargs)
+            partial(_make_one, self.gym_id, disable_env_checker=self.disable_env_checker, **self.gym_kwargs)
         )
         if use_async_envs and n_envs > 1:
             vec = gym.vector.AsyncVectorEnv(

@@ -173,22 +173,37 @@ class ActionOffset:
     """Executes actions with one arm's grip point offset by a constant world-frame vector (via IK).
 
     Each step's IK is seeded with the last solution; if a target is out of reach the last joint
-    correction is reused, so the fault stays a smooth miscalibration instead of a jump.
+    correction is reused, so the fault stays a smooth miscalibration instead of a jump. The correction
+    changes slowly with the arm's pose, so it is re-solved only once the commanded arm joints have moved
+    more than RESOLVE_RAD since the last solve: for a few-cm offset the reused correction then moves the
+    grip point well under a millimetre, against the IK's 3 mm tolerance, at a fraction of its cost.
     """
 
+    RESOLVE_RAD = 0.01
+
     def __init__(self, kinematics, arm: str, offset: np.ndarray):
+        from lerobot_orpa.kinematics.layout import ARM_JOINTS
+
         self.kinematics, self.arm, self.offset = kinematics, arm, np.asarray(offset, dtype=np.float64)
+        self._joints = ARM_JOINTS[arm]
         self._previous: np.ndarray | None = None
+        self._solved_for: np.ndarray | None = None
         self._delta = np.zeros(14)
 
     def __call__(self, action: np.ndarray) -> np.ndarray:
         from lerobot_orpa.kinematics import KinematicsError
 
         action = np.asarray(action, dtype=np.float64)
-        try:
-            executed = self.kinematics.offset_joints(action, self.arm, self.offset, initial=self._previous)
-            self._delta = executed - action
-        except KinematicsError:
+        if self._solved_for is not None and (
+            np.abs(action[self._joints] - self._solved_for[self._joints]).max() < self.RESOLVE_RAD
+        ):
             executed = action + self._delta
+        else:
+            try:
+                executed = self.kinematics.offset_joints(action, self.arm, self.offset, initial=self._previous)
+                self._delta = executed - action
+            except KinematicsError:
+                executed = action + self._delta
+            self._solved_for = action
         self._previous = executed
         return executed

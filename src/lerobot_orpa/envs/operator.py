@@ -93,7 +93,10 @@ class SimulatedOperator:
             [self._rng.normal(0, c.noise_std, 3) if c.noise_std else np.zeros(3),
              self._rng.normal(0, c.rotation_noise_std, 3) if c.rotation_noise_std else np.zeros(3)]
         )
-        return token_for_error(error, c.tolerance, c.rotation_tolerance), error
+        # The vocabulary has no roll word: a person names the largest error they have a word for.
+        nameable = error.copy()
+        nameable[3] = 0.0
+        return token_for_error(nameable, c.tolerance, c.rotation_tolerance), error
 
     def observe(self, t: int, pos, quat) -> Feedback:
         """The latched feedback after step t, given the faulty arm's true grip pose at t."""
