@@ -15,7 +15,7 @@ def dataset_problem(root: Path, repo_id: str) -> str | None:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     try:
-        dataset = LeRobotDataset(repo_id, root=root)
+        dataset = LeRobotDataset(repo_id, root=root, video_backend="pyav")  # no decoding; skips torchcodec's probe
     except Exception as e:  # a truncated or foreign folder
         return f"{root} does not load as a LeRobotDataset ({type(e).__name__}: {e})"
     if dataset.num_episodes < 1:

@@ -39,15 +39,16 @@ class Sizes:
     orpa_steps: int
     orpa_args: tuple[str, ...]
     benchmark_episodes: int
+    videos_per_cell: int  # lerobot-eval videos kept per benchmark cell
 
 
 PRESETS: dict[tuple[str, bool], Sizes] = {
     # The CPU demo. act/orpa steps are the yamls' (configs/policy/act_state.yaml, act_orpa_state.yaml).
-    ("state", False): Sizes(50, (480, 640), 3300, (), 2, 3000, (), 20),
-    ("state", True): Sizes(3, (480, 640), 20, tuple(TINY_ACT), 1, 20, tuple(TINY_ORPA), 2),
+    ("state", False): Sizes(50, (480, 640), 3300, (), 2, 3000, (), 20, 2),
+    ("state", True): Sizes(3, (480, 640), 20, tuple(TINY_ACT), 1, 20, tuple(TINY_ORPA), 2, 1),
     # The paper's vision setting (GPU work): steps of act_vision.yaml / act_orpa_vision.yaml.
-    ("vision", False): Sizes(50, (480, 640), 100_000, (), 2, 50_000, (), 50),
-    ("vision", True): Sizes(3, (96, 128), 10, tuple(TINY_ACT), 1, 10, tuple(TINY_ORPA), 2),
+    ("vision", False): Sizes(50, (480, 640), 100_000, (), 2, 50_000, (), 50, 2),
+    ("vision", True): Sizes(3, (96, 128), 10, tuple(TINY_ACT), 1, 10, tuple(TINY_ORPA), 2, 1),
 }
 
 

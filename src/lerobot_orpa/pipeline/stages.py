@@ -171,6 +171,7 @@ def _benchmark_config(cfg: PipelineConfig, checkpoints: dict[str, Path], bench_d
         "seed": cfg.benchmark.seed,
         "tier": cfg.tier,
         "device": device,
+        "max_episodes_rendered": cfg.sizes.videos_per_cell,
         "output_dir": str(bench_dir),
         "quick": cfg.quick,
     }

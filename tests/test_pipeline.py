@@ -1,0 +1,206 @@
+"""lerobot-orpa-pipeline: each stage's output is what the next reads; complete stages are skipped; failures leave no marker."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from lerobot.configs.policies import PreTrainedConfig
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+from factories import dataset_features, make_tiny_act, write_dataset
+from lerobot_orpa.pipeline.config import (
+    PRESETS,
+    ActConfig,
+    CorrectiveConfig,
+    DemosConfig,
+    PipelineConfig,
+    resolve,
+    validate,
+)
+from lerobot_orpa.pipeline.run import MARKERS, StageError, run_pipeline
+from lerobot_orpa.pipeline.stages import build
+from lerobot_orpa.scripts.pipeline import pipeline
+
+CONVENTION_ROW_KEYS = {"task", "method", "feedback", "data_type", "condition", "magnitude", "tier", "n_episodes",
+                       "n_success", "success_rate", "ci95", "seeds"}
+
+
+def _stage(stages, name):
+    return next(s for s in stages if s.name == name)
+
+
+def _toy_demos(root: Path) -> Path:
+    frame = {"observation.state": np.zeros(14, np.float32), "action": np.zeros(14, np.float32),
+             "observation.environment_state": np.zeros(7, np.float32)}
+    features = {k: v for k, v in dataset_features().items() if not k.startswith("observation.feedback")}
+    write_dataset(root, "local/toy_demos", features, [[frame] * 5])
+    return root
+
+
+def test_quick_preset_fills_only_unset_sizes():
+    cfg = resolve(PipelineConfig(quick=True, act=ActConfig(steps=7)))
+    quick = PRESETS[("state", True)]
+    assert cfg.act.steps == 7  # the flag wins over the preset
+    assert cfg.demos.num_episodes == quick.demos and cfg.orpa.steps == quick.orpa_steps
+    assert cfg.benchmark.n_episodes == quick.benchmark_episodes
+    full = resolve(PipelineConfig())
+    assert full.act.steps == 3300 and full.out == Path("outputs/pipeline/state/transfer")
+    assert resolve(PipelineConfig(tier="vision", quick=True)).out == Path("outputs/pipeline/vision/transfer_quick")
+
+
+@pytest.mark.parametrize(("kwargs", "flag"), [
+    ({"tier": "pixels"}, "--tier"),
+    ({"task": "AlohaPeg-v0"}, "--task"),
+    ({"act": ActConfig(path="/nonexistent/ckpt")}, "--act.path"),
+    ({"demos": DemosConfig(num_episodes=0)}, "--demos.num_episodes"),
+])
+def test_bad_input_names_the_flag(kwargs, flag):
+    with pytest.raises(ValueError, match=flag):
+        validate(PipelineConfig(**kwargs))
+
+
+def test_commands_chain_each_stage_to_the_next(tmp_path):
+    act = make_tiny_act(tmp_path / "my_act", chunk_size=10)
+    cfg = resolve(PipelineConfig(quick=True, output_dir=str(tmp_path / "out"), act=ActConfig(path=str(act))))
+    stages = build(cfg)
+    assert [s.name for s in stages] == ["demos", "act", "corrective", "orpa_discrete", "orpa_continuous",
+                                        "act_ik_discrete", "act_ik_continuous", "benchmark"]
+    demos = _stage(stages, "demos").command()
+    assert f"--root={tmp_path / 'out' / 'demos'}" in demos and "--num_episodes=3" in demos
+    assert _stage(stages, "act").command is None  # a given checkpoint is used, never retrained
+    corrective = _stage(stages, "corrective").command()
+    assert "--chunk_size=10" in corrective  # the base's chunk, read from its config.json
+    assert f"--source.root={tmp_path / 'out' / 'demos'}" in corrective
+    orpa = _stage(stages, "orpa_continuous").command()
+    assert f"--policy.base_policy_path={act}" in orpa and "--policy.feedback_mode=continuous" in orpa
+    assert f"--dataset.root={tmp_path / 'out' / 'corrective'}" in orpa
+    assert Path(orpa[1].split("=", 1)[1]).is_file()  # the yaml is found from any working directory
+    bench = _stage(stages, "benchmark").command()
+    bench_cfg = json.loads(Path(bench[1].split("=", 1)[1]).read_text())
+    assert bench_cfg["tasks"][0]["checkpoints"] == {
+        "act": str(act),
+        "orpa_discrete": str(tmp_path / "out/orpa_discrete/checkpoints/last/pretrained_model"),
+        "orpa_continuous": str(tmp_path / "out/orpa_continuous/checkpoints/last/pretrained_model"),
+        "ik_discrete": str(tmp_path / "out/act_ik_discrete"),
+        "ik_continuous": str(tmp_path / "out/act_ik_continuous"),
+    }
+    assert bench_cfg["conditions"] == ["action_offset"] and bench_cfg["quick"] is True
+
+
+def test_own_dataset_and_checkpoint_are_used_as_given(tmp_path):
+    demos = _toy_demos(tmp_path / "my_demos")
+    act = make_tiny_act(tmp_path / "my_act")
+    cfg = PipelineConfig(output_dir=str(tmp_path / "out"), stop_after="act",
+                         demos=DemosConfig(root=str(demos), repo_id="local/toy_demos"), act=ActConfig(path=str(act)))
+    cfg = resolve(cfg)
+    assert run_pipeline(cfg, build(cfg)) == {"demos": "skipped", "act": "skipped"}
+    assert not (tmp_path / "out" / "demos").exists() and not (tmp_path / "out" / "act").exists()
+
+
+def test_given_dataset_that_does_not_load_is_refused(tmp_path):
+    (tmp_path / "broken" / "meta").mkdir(parents=True)
+    (tmp_path / "broken" / "meta" / "info.json").write_text("{}")
+    cfg = resolve(PipelineConfig(output_dir=str(tmp_path / "out"), stop_after="demos",
+                                 demos=DemosConfig(root=str(tmp_path / "broken"))))
+    with pytest.raises(StageError, match="demos: the output you gave cannot be used"):
+        run_pipeline(cfg, build(cfg))
+
+
+def test_incomplete_training_output_is_not_overwritten(tmp_path):
+    out = tmp_path / "out"
+    _toy_demos(out / "demos")
+    (out / "act" / "checkpoints").mkdir(parents=True)  # e.g. a lerobot-train killed before its checkpoint
+    cfg = resolve(PipelineConfig(output_dir=str(out), stop_after="act", demos=DemosConfig(repo_id="local/toy_demos")))
+    with pytest.raises(StageError, match=r"act: .*act exists but is not complete .*remove it"):
+        run_pipeline(cfg, build(cfg))
+    assert (out / "act" / "checkpoints").is_dir()
+
+
+@pytest.mark.slow
+def test_failed_stage_leaves_no_marker_and_no_output(tmp_path):
+    out = tmp_path / "out"
+    _toy_demos(out / "demos")
+    act = make_tiny_act(tmp_path / "my_act")
+    cfg = resolve(PipelineConfig(
+        output_dir=str(out), stop_after="corrective", demos=DemosConfig(repo_id="local/toy_demos"),
+        act=ActConfig(path=str(act)), corrective=CorrectiveConfig(args=["--arm=middle"]),
+    ))
+    with pytest.raises(StageError, match=r"corrective failed \(exit 1\).*logs/corrective.log"):
+        run_pipeline(cfg, build(cfg))
+    assert "--arm='middle'" in (out / "logs" / "corrective.log").read_text()  # perturb's own error, logged
+    assert not (out / "corrective").exists() and not (out / MARKERS / "corrective.json").exists()
+
+
+def _snapshot(root: Path) -> dict:
+    return {str(p.relative_to(root)): (p.stat().st_mtime_ns, p.stat().st_size)
+            for p in root.rglob("*") if p.is_file() and "logs" not in p.parts}
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("pipeline") / "state_quick"
+    cmd = [str(Path(sys.executable).parent / "lerobot-orpa-pipeline"), "--quick=true", f"--output_dir={out}"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    return out, proc.stdout
+
+
+@pytest.mark.slow
+def test_quick_pipeline_outputs_feed_the_next_stage(quick_run):
+    import lerobot_orpa  # noqa: F401  (registers act_orpa / act_ik)
+
+    out, stdout = quick_run
+    demos = LeRobotDataset("local/orpa_transfer_demos", root=out / "demos")
+    assert demos.num_episodes == PRESETS[("state", True)].demos and demos.meta.total_frames == 400 * demos.num_episodes
+    corrective = LeRobotDataset("local/orpa_transfer_corrective", root=out / "corrective")
+    assert corrective.features["observation.perturbed_action"]["shape"] == (50, 14)  # the base ACT's chunk
+    assert "observation.feedback.token" in corrective.features
+    types = {}
+    for name in ("act/checkpoints/last/pretrained_model", "orpa_discrete/checkpoints/last/pretrained_model",
+                 "orpa_continuous/checkpoints/last/pretrained_model", "act_ik_discrete", "act_ik_continuous"):
+        config = PreTrainedConfig.from_pretrained(out / name)
+        types[name.split("/")[0]] = (config.type, getattr(config, "feedback_mode", None))
+    assert types == {"act": ("act", None), "orpa_discrete": ("act_orpa", "discrete"),
+                     "orpa_continuous": ("act_orpa", "continuous"), "act_ik_discrete": ("act_ik", "discrete"),
+                     "act_ik_continuous": ("act_ik", "continuous")}
+    results = json.loads((out / "benchmark" / "results.json").read_text())
+    assert {"rows", "command", "versions"} <= set(results)
+    cells = {(r["method"], r["feedback"], r["condition"]) for r in results["rows"]}
+    assert cells == {(m, f, c) for m, f in [("ACT", "none"), ("ACT+ORPA", "discrete"), ("ACT+ORPA", "continuous"),
+                                            ("ACT+IK", "discrete"), ("ACT+IK", "continuous")]
+                     for c in ("none", "action_offset")}
+    for row in results["rows"]:
+        assert CONVENTION_ROW_KEYS <= set(row) and row["n_episodes"] == 2 and 0 <= row["success_rate"] <= 1
+    assert f"results: {out / 'benchmark' / 'results.json'}" in stdout
+    assert "success_vs_magnitude.png" in stdout and ".mp4" in stdout
+    markers = sorted(p.stem for p in (out / MARKERS).glob("*.json"))
+    assert len(markers) == 8
+
+
+@pytest.mark.slow
+def test_second_run_skips_every_stage_and_changes_nothing(quick_run, capsys):
+    out, _ = quick_run
+    before = _snapshot(out)
+    done = pipeline(PipelineConfig(quick=True, output_dir=str(out)))
+    assert set(done.values()) == {"skipped"} and len(done) == 8
+    assert _snapshot(out) == before
+    assert "ACT+ORPA" in capsys.readouterr().out  # the table is printed again from table.txt
+
+
+@pytest.mark.slow
+def test_vision_tier_quick_runs_end_to_end(tmp_path):
+    """~10 min on 2 busy cores: demos with the top camera, a tiny vision ACT, ORPA on it, the pixel env."""
+    out = tmp_path / "vision_quick"
+    done = pipeline(PipelineConfig(tier="vision", quick=True, output_dir=str(out)))
+    assert set(done.values()) == {"ran"}
+    height, width = PRESETS[("vision", True)].image_size
+    demos = LeRobotDataset("local/orpa_transfer_demos", root=out / "demos")
+    assert demos.features["observation.images.top"]["shape"] == (height, width, 3)
+    act = PreTrainedConfig.from_pretrained(out / "act/checkpoints/last/pretrained_model")
+    assert set(act.input_features) == {"observation.state", "observation.images.top"}  # no object pose
+    assert "observation.images.top" in LeRobotDataset("local/orpa_transfer_corrective", root=out / "corrective").features
+    rows = json.loads((out / "benchmark" / "results.json").read_text())["rows"]
+    assert len(rows) == 10 and {r["tier"] for r in rows} == {"vision"}
