@@ -274,4 +274,4 @@ def test_action_offset_reusing_its_correction_stays_within_the_ik_tolerance():
         moved = kin.fk(executed, "right")[0] - kin.fk(a, "right")[0]
         assert np.linalg.norm(moved - offset[:3]) < 4e-3
         np.testing.assert_array_equal(executed[:7], a[:7])  # the other arm is untouched
-    assert solves < len(actions)
+    assert solves < len(actions) // 2, solves
