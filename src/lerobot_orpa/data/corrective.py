@@ -1,4 +1,4 @@
-"""Writing a corrective LeRobotDataset: its features, its frames, and an all-or-nothing move into place.
+"""Writing a corrective LeRobotDataset: its features and its frames.
 
 A frame pairs the (perturbed) observation at t with the reference action at t, the perturbed action chunk
 starting at t, and the episode's feedback label. Every frame of a perturbed episode carries its feedback,
@@ -8,10 +8,7 @@ target (reference - perturbed) is zero there anyway. `good` episodes have pertur
 
 from __future__ import annotations
 
-import contextlib
 import json
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -28,28 +25,6 @@ from lerobot_orpa.data.source import (
     SourceEpisode,
 )
 from lerobot_orpa.feedback import DATASET_FEATURES, PERTURBED_ACTION
-
-
-@contextlib.contextmanager
-def staged_root(root: Path, overwrite: bool):
-    """Yield (dataset dir, scratch dir) inside a temp dir beside root; move the dataset to root on success.
-
-    A failed or killed run leaves only a hidden `.<name>.*.tmp` folder, never a dataset at root.
-    """
-    root = Path(root)
-    if root.exists() and not overwrite:
-        raise FileExistsError(f"--root={root} already exists; pass --overwrite=true to replace it or pick another --root")
-    root.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{root.name}.", suffix=".tmp", dir=root.parent))
-    scratch = tmp / "scratch"
-    scratch.mkdir()
-    try:
-        yield tmp / "dataset", scratch
-        if root.exists():
-            root.rename(tmp / "replaced")
-        (tmp / "dataset").rename(root)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def features(source: DemoSource, chunk_size: int, cameras: list[str], env_dim: int | None) -> dict:

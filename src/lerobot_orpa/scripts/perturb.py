@@ -17,7 +17,8 @@ from lerobot.configs import parser
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from tqdm import tqdm
 
-from lerobot_orpa.data.corrective import camera_size, features, staged_root, write_episode, write_records
+from lerobot_orpa.data.corrective import camera_size, features, write_episode, write_records
+from lerobot_orpa.data.staging import push, staged_root
 from lerobot_orpa.data.execution import Job, run
 from lerobot_orpa.data.perturbation import ARM_CHOICES, MODES, sample_specs, start_step
 from lerobot_orpa.data.source import IMAGE_PREFIX, DemoSource
@@ -175,16 +176,6 @@ def perturb(cfg: PerturbConfig) -> Path:
     if cfg.push_to_hub:
         push(root, cfg.hub_repo_id or cfg.repo_id)
     return root
-
-
-def push(root: Path, repo_id: str) -> None:
-    try:
-        LeRobotDataset(repo_id, root=root).push_to_hub()
-    except Exception as e:  # offline, no token, or a Hub error: the local dataset is complete either way
-        raise RuntimeError(
-            f"--push_to_hub=true failed for {repo_id!r} ({type(e).__name__}: {e}); the local dataset at {root} is "
-            "complete and loadable; check the network / `huggingface-cli login` and push it later"
-        ) from e
 
 
 @parser.wrap()

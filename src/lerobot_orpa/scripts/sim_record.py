@@ -10,10 +10,7 @@ observation.environment_state), so it can be re-simulated. See docs/sim.md.
 
 import json
 import multiprocessing
-import shutil
-import tempfile
 import time
-from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -22,6 +19,7 @@ from lerobot.configs import parser
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from tqdm import tqdm
 
+from lerobot_orpa.data.staging import push, staged_root
 from lerobot_orpa.sim.aloha_sim import RENDER_QUALITIES
 from lerobot_orpa.sim.tasks import ENV_STATE_DIM, INSERTION, TASKS, TRANSFER_CUBE
 
@@ -130,20 +128,6 @@ def _simulate_star(args):
     return simulate(*args)
 
 
-@contextmanager
-def staged(root: Path, overwrite: bool):
-    """Yield a fresh path beside root; it replaces root only when the block finishes without error."""
-    root.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{root.name}.", suffix=".tmp", dir=root.parent))
-    try:
-        yield tmp / "dataset"
-        if root.exists() and overwrite:
-            root.rename(tmp / "replaced")
-        (tmp / "dataset").rename(root)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
-
-
 def _episodes(cfg: SimRecordConfig, seeds: list[int]):
     if cfg.num_workers == 0:
         yield from (simulate(cfg, s) for s in seeds)
@@ -160,7 +144,7 @@ def sim_record(cfg: SimRecordConfig) -> Path:
     seeds = list(range(cfg.seed, cfg.seed + attempts))
     kept, failed = [], []
     start = time.perf_counter()
-    with staged(root, cfg.overwrite) as tmp_root:
+    with staged_root(root, cfg.overwrite) as (tmp_root, _):
         dataset = LeRobotDataset.create(
             cfg.repo_id,
             FPS,
@@ -212,16 +196,6 @@ def sim_record(cfg: SimRecordConfig) -> Path:
     if cfg.push_to_hub:
         push(root, cfg.repo_id)
     return root
-
-
-def push(root: Path, repo_id: str) -> None:
-    try:
-        LeRobotDataset(repo_id, root=root).push_to_hub()
-    except Exception as e:  # offline, no token, or a Hub error: the local dataset is whole either way
-        raise RuntimeError(
-            f"--push_to_hub=true failed for {repo_id!r} ({type(e).__name__}: {e}); the dataset at {root} is "
-            "complete and loadable; check the network / `huggingface-cli login` and push it later"
-        ) from e
 
 
 @parser.wrap()
