@@ -92,6 +92,20 @@ def test_magnitude_bins_count_each_episode_once():
     assert [b["n_success"] for b in bins] == [1, 2]
 
 
+def test_only_translation_rotation_methods_get_rotation_words():
+    from lerobot_orpa.benchmark.run import directions_for
+
+    cfg = BenchmarkConfig()
+    for key, method in METHODS.items():
+        for condition in ("action_offset", "object_shift"):
+            words = directions_for(cfg, method, condition)
+            rotations = {w for w in words if w in ROTATIONS}
+            if not method.rotation:
+                assert words == cfg.directions
+            else:
+                assert rotations == ({"too_cw", "too_ccw"} if condition == "object_shift" else set(ROTATIONS))
+
+
 def test_rotation_words_draw_radians_from_their_own_range():
     cfg = FailureConfig(condition="action_offset", directions=["too_left", *ROTATIONS], magnitude_min=0.02,
                         magnitude_max=0.03, rotation_magnitude_min=0.15, rotation_magnitude_max=0.3)
@@ -215,7 +229,6 @@ def test_quick_benchmark_writes_every_cell(checkpoints, tmp_path):
             assert (e["success"], e["sum_reward"]) == act[e["seed"]], e
     shifted = [e for e in episodes if e["condition"] != "none"]
     assert all(0.02 <= e["magnitude"] <= 0.03 for e in shifted if e["unit"] == "m")
-    assert any(e["unit"] == "rad" for e in shifted if e["method"] == "orpa_rot_discrete")
     assert not any(e["unit"] == "rad" for e in shifted if e["method"] != "orpa_rot_discrete")
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 from lerobot_orpa.benchmark.stats import binned_rates, magnitude_bins
@@ -56,12 +57,16 @@ def plot_success_vs_magnitude(episodes: list[dict], ranges: dict[str, tuple[floa
     import matplotlib.pyplot as plt
 
     eps = [e for e in episodes if e["condition"] != "none" and e["unit"] == "m"]
-    panels = list(dict.fromkeys((e["task"], e["condition"]) for e in eps)) or [("no failure episodes", "")]
+    tasks = list(dict.fromkeys(e["task"] for e in eps)) or ["no failure episodes"]
+    conditions = list(dict.fromkeys(e["condition"] for e in eps)) or [""]
+    labels = list(dict.fromkeys(e["label"] for e in eps))
     edges = magnitude_bins(*ranges["m"], n_bins)
-    fig, axes = plt.subplots(1, len(panels), figsize=(4 * len(panels), 3.4), squeeze=False)
+    fig, axes = plt.subplots(len(tasks), len(conditions), figsize=(4 * len(conditions), 3 * len(tasks) + 0.8),
+                             squeeze=False)
     binned = {}
-    for ax, (task, cond) in zip(axes[0], panels, strict=True):
-        for label in dict.fromkeys(e["label"] for e in eps):
+    for (i, task), (j, cond) in itertools.product(enumerate(tasks), enumerate(conditions)):
+        ax = axes[i][j]
+        for n, label in enumerate(labels):  # styles differ so that identical curves stay visible
             sel = [e for e in eps if e["task"] == task and e["condition"] == cond and e["label"] == label]
             if not sel:
                 continue
@@ -69,16 +74,17 @@ def plot_success_vs_magnitude(episodes: list[dict], ranges: dict[str, tuple[floa
             binned[f"{task}/{cond}/{label}"] = bins
             xs = [100 * sum(b["magnitude"]) / 2 for b in bins if b["n_episodes"]]
             ys = [100 * b["success_rate"] for b in bins if b["n_episodes"]]
-            ax.plot(xs, ys, marker="o", label=label)
+            ax.plot(xs, ys, marker="osD^v<"[n % 6], linestyle=("-", "--", ":", "-.")[n % 4], label=label)
         ax.set_title(f"{TASK_SHORT.get(task, task)} / {cond}", fontsize=9)
-        ax.set_xlabel("perturbation magnitude (cm)")
+        ax.set_xlabel("perturbation magnitude (cm)", fontsize=8)
         ax.set_ylim(-5, 105)
         ax.grid(alpha=0.3)
-    axes[0][0].set_ylabel("success rate (%)")
+        if j == 0:
+            ax.set_ylabel("success rate (%)", fontsize=8)
     handles, names = axes[0][0].get_legend_handles_labels()
     if handles:
         fig.legend(handles, names, loc="lower center", ncol=min(3, len(names)), fontsize=8)
-    fig.tight_layout(rect=(0, 0.18, 1, 1))
+    fig.tight_layout(rect=(0, 0.8 / fig.get_figheight(), 1, 1))
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
     plt.close(fig)
