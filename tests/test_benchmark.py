@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-
 from factories import make_tiny_act
+
 from lerobot_orpa.benchmark.config import METHODS, BenchmarkConfig, TaskCheckpoints
 from lerobot_orpa.benchmark.report import method_label
 from lerobot_orpa.benchmark.stats import binned_rates, wilson_interval
@@ -28,7 +28,9 @@ ROW_KEYS = {"task", "method", "feedback", "data_type", "condition", "magnitude",
 def make_orpa(base: Path, out: Path, mode: str) -> Path:
     from lerobot_orpa.policies.act_orpa.configuration_act_orpa import ActOrpaConfig
     from lerobot_orpa.policies.act_orpa.modeling_act_orpa import ActOrpaPolicy
-    from lerobot_orpa.policies.act_orpa.processor_act_orpa import make_act_orpa_pre_post_processors
+    from lerobot_orpa.policies.act_orpa.processor_act_orpa import (
+        make_act_orpa_pre_post_processors,
+    )
     from lerobot_orpa.policies.frozen_base import act_config_from_dict
 
     cfg = ActOrpaConfig(base_policy_path=str(base), device="cpu", feedback_mode=mode)
@@ -47,7 +49,10 @@ def make_orpa(base: Path, out: Path, mode: str) -> Path:
 @pytest.fixture(scope="module")
 def checkpoints(tmp_path_factory) -> dict[str, dict[str, str]]:
     """Per task: every method's tiny checkpoint (ACT chunk 10; act_orpa; act_ik via its make_checkpoint)."""
-    from lerobot_orpa.policies.act_ik.make_checkpoint import MakeCheckpointConfig, make_checkpoint
+    from lerobot_orpa.policies.act_ik.make_checkpoint import (
+        MakeCheckpointConfig,
+        make_checkpoint,
+    )
 
     root = tmp_path_factory.mktemp("ckpt")
     out = {}
@@ -69,7 +74,7 @@ def benchmark(config: dict, tmp: Path, *flags: str) -> subprocess.CompletedProce
     path.write_text(json.dumps(config))
     env = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl"}
     return subprocess.run([str(BIN / "lerobot-orpa-benchmark"), f"--config_path={path}", *flags],
-                          env=env, capture_output=True, text=True, timeout=900)
+                          check=False, env=env, capture_output=True, text=True, timeout=900)
 
 
 def test_wilson_interval_matches_known_values():
@@ -96,7 +101,7 @@ def test_only_translation_rotation_methods_get_rotation_words():
     from lerobot_orpa.benchmark.run import directions_for
 
     cfg = BenchmarkConfig()
-    for key, method in METHODS.items():
+    for method in METHODS.values():
         for condition in ("action_offset", "object_shift"):
             words = directions_for(cfg, method, condition)
             rotations = {w for w in words if w in ROTATIONS}

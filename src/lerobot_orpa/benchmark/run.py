@@ -22,14 +22,21 @@ from datetime import datetime
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
-import numpy as np
 import torch
 from tqdm import tqdm
 
 from lerobot_orpa.benchmark.config import METHODS, TIERS, BenchmarkConfig, Method
-from lerobot_orpa.benchmark.report import format_table, method_label, plot_success_vs_magnitude
+from lerobot_orpa.benchmark.report import (
+    format_table,
+    method_label,
+    plot_success_vs_magnitude,
+)
 from lerobot_orpa.benchmark.stats import wilson_interval
-from lerobot_orpa.envs.failure import OBJECT_SHIFT_DIRECTIONS, FailureConfig, draw_episode
+from lerobot_orpa.envs.failure import (
+    OBJECT_SHIFT_DIRECTIONS,
+    FailureConfig,
+    draw_episode,
+)
 from lerobot_orpa.feedback import TRANSLATIONS
 
 IMAGE_KEY = "observation.images.top"
@@ -195,7 +202,7 @@ def run_benchmark(cfg: BenchmarkConfig) -> Path:
     plan = []
     for t in cfg.tasks:
         for key, method in METHODS.items():
-            if key in t.checkpoints and t.checkpoints[key]:
+            if t.checkpoints.get(key):
                 plan.append((t.task, key, method, t.checkpoints[key]))
             else:
                 skipped.append((t.task, key, "no checkpoint given"))

@@ -6,7 +6,11 @@ import this package, can gym.make them too. The env module itself (mujoco, mink)
 
 from gymnasium.envs.registration import register, registry
 
-from lerobot_orpa.envs.configuration_aloha_orpa import GYM_NAMESPACE, TASKS, AlohaOrpaEnv
+from lerobot_orpa.envs.configuration_aloha_orpa import (
+    GYM_NAMESPACE,
+    TASKS,
+    AlohaOrpaEnv,
+)
 
 for _task in TASKS:
     if f"{GYM_NAMESPACE}/{_task}" not in registry:

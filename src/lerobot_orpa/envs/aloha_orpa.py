@@ -20,10 +20,16 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from lerobot_orpa.envs.failure import IK_TOLERANCES, ActionOffset, FailureConfig, displace_object, draw_episode
+from lerobot_orpa.envs.configuration_aloha_orpa import OBS_TYPES
+from lerobot_orpa.envs.failure import (
+    IK_TOLERANCES,
+    ActionOffset,
+    FailureConfig,
+    displace_object,
+    draw_episode,
+)
 from lerobot_orpa.envs.operator import OperatorConfig, SimulatedOperator, grasp_step
 from lerobot_orpa.feedback import ARMS, TOKEN_ID, VECTOR_DIM, VOCAB
-from lerobot_orpa.envs.configuration_aloha_orpa import OBS_TYPES
 from lerobot_orpa.sim import TRANSFER_CUBE, AlohaSim, scripted_trajectory
 from lerobot_orpa.sim.tasks import ENV_STATE_DIM
 

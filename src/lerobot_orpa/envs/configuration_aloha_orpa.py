@@ -10,7 +10,12 @@ from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
 
 from lerobot_orpa.envs.failure import FailureConfig
 from lerobot_orpa.envs.operator import OperatorConfig
-from lerobot_orpa.feedback import FEEDBACK_ARM, FEEDBACK_TOKEN, FEEDBACK_VECTOR, VECTOR_DIM
+from lerobot_orpa.feedback import (
+    FEEDBACK_ARM,
+    FEEDBACK_TOKEN,
+    FEEDBACK_VECTOR,
+    VECTOR_DIM,
+)
 
 GYM_NAMESPACE = "gym_aloha_orpa"
 TASKS = ("AlohaTransferCube-v0", "AlohaInsertion-v0")

@@ -122,8 +122,9 @@ def _object_range(task: str, arm: str) -> np.ndarray:
 
 def rotate_quat(quat_wxyz: np.ndarray, drpy: np.ndarray) -> np.ndarray:
     """quat turned by world-frame roll/pitch/yaw (the feedback vectors' convention)."""
-    from lerobot_orpa.kinematics import rotation_from_rpy
     import mink
+
+    from lerobot_orpa.kinematics import rotation_from_rpy
 
     return (rotation_from_rpy(*drpy) @ mink.SO3(np.asarray(quat_wxyz, dtype=np.float64))).wxyz
 
