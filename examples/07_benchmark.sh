@@ -7,6 +7,6 @@ cat > "$OUT/benchmark.json" <<JSON
     "act": "$OUT/act/checkpoints/last/pretrained_model",
     "orpa_discrete": "$OUT/orpa_discrete/checkpoints/last/pretrained_model",
     "ik_discrete": "$OUT/act_ik_discrete"}}],
- "conditions": ["action_offset"], "n_episodes": 4, "output_dir": "$OUT/benchmark"}
+ "conditions": ["action_offset"], "n_episodes": 2, "output_dir": "$OUT/benchmark"}
 JSON
 $BIN/lerobot-orpa-benchmark --config_path="$OUT/benchmark.json"
