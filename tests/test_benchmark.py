@@ -252,8 +252,17 @@ def test_missing_checkpoints_are_skipped_and_videos_kept(checkpoints, tmp_path):
     assert "skipped: orpa_discrete on AlohaTransferCube-v0 (no checkpoint given)" in proc.stdout
     videos = sorted((tmp_path / "out" / "videos").rglob("*.mp4"))
     assert len(videos) == 2 and all(v.stat().st_size > 0 for v in videos)
-    again = benchmark(config, tmp_path, "--quick=true", f"--output_dir={tmp_path / 'out'}")
+    flags = ("--quick=true", "--n_episodes=1", "--batch_size=1", "--max_episodes_rendered=1",
+             f"--output_dir={tmp_path / 'out'}")
+    again = benchmark(config, tmp_path, *flags)
     assert again.returncode != 0 and "--output_dir" in again.stderr
+    # A run killed before results.json resumes: finished cells are read back, not evaluated again.
+    timing = json.loads((tmp_path / "out" / "run.json").read_text())["timing"]
+    (tmp_path / "out" / "results.json").unlink()
+    resumed = benchmark(config, tmp_path, *flags)
+    assert resumed.returncode == 0, resumed.stderr[-4000:]
+    assert json.loads((tmp_path / "out" / "results.json").read_text())["rows"] == rows
+    assert json.loads((tmp_path / "out" / "run.json").read_text())["timing"] == timing
 
 
 def test_operator_names_the_largest_error_it_has_a_word_for():

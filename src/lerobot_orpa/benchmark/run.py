@@ -8,6 +8,7 @@ same seeds, and the operator's reference plans are cached per (task, object pose
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import platform
@@ -186,6 +187,26 @@ def _cell_row(task, method: Method, condition, cfg, successes) -> dict:
     return row
 
 
+def _done_cells(path: Path) -> dict[str, dict]:
+    """Cells finished by an earlier (killed) run into this folder, by fingerprint; a torn last line is ignored."""
+    done = {}
+    if path.exists():
+        for line in path.read_text().splitlines():
+            try:
+                cell = json.loads(line)
+                done[cell["fingerprint"]] = cell
+            except (json.JSONDecodeError, KeyError):
+                continue
+    return done
+
+
+def _fingerprint(cfg: BenchmarkConfig, path: str, env_cfg) -> str:
+    """What a cell's result depends on: rerunning with any of it changed evaluates the cell again."""
+    spec = {"checkpoint": str(Path(path).resolve()), "n_episodes": cfg.n_episodes, "seed": cfg.seed,
+            "batch_size": cfg.batch_size, "env": {k: v for k, v in asdict(env_cfg).items() if k != "features"}}
+    return hashlib.sha1(json.dumps(spec, sort_keys=True, default=str).encode()).hexdigest()
+
+
 def run_benchmark(cfg: BenchmarkConfig) -> Path:
     import lerobot_orpa  # noqa: F401  (registers act_orpa, act_ik and aloha_orpa)
 
@@ -207,6 +228,8 @@ def run_benchmark(cfg: BenchmarkConfig) -> Path:
             else:
                 skipped.append((t.task, key, "no checkpoint given"))
     rows, episodes, timing = [], [], []
+    cells_log = out / "cells.jsonl"
+    done = _done_cells(cells_log)
     progress = tqdm(total=len(plan) * len(conditions), desc="benchmark cells", unit="cell")
     for task, key, method, path in plan:
         probe = env_config(cfg, task, "none", method, None, out / "reference_cache")
@@ -214,22 +237,36 @@ def run_benchmark(cfg: BenchmarkConfig) -> Path:
         for condition in conditions:
             progress.set_postfix_str(f"{task} {key} {condition}")
             env_cfg = env_config(cfg, task, condition, method, _image_hw(policy_cfg), out / "reference_cache")
+            fingerprint = _fingerprint(cfg, path, env_cfg)
+            if fingerprint in done:  # resumed: this cell finished in an earlier run into this folder
+                cell = done[fingerprint]
+                rows.append(cell["row"])
+                episodes.extend(cell["episodes"])
+                timing.append(cell["timing"])
+                progress.update()
+                continue
             videos = out / "videos" / task / condition / key
             metrics, seconds = evaluate_cell(cfg, task, condition, key, policy, pre, post, env_cfg, videos)
             successes = [bool(s) for s in metrics["successes"]]
             row = _cell_row(task, method, condition, cfg, successes)
-            rows.append(row)
-            timing.append({"task": task, "method": key, "condition": condition, "seconds": seconds,
-                           "seconds_per_episode": seconds / cfg.n_episodes})
+            cell_timing = {"task": task, "method": key, "condition": condition, "seconds": seconds,
+                           "seconds_per_episode": seconds / cfg.n_episodes}
+            cell_episodes = []
             for i, success in enumerate(successes):
                 ep = draw_episode(env_cfg.failure, task, cfg.seed + i)
-                episodes.append({
+                cell_episodes.append({
                     "task": task, "method": key, "label": method_label(row), "condition": condition,
                     "seed": cfg.seed + i, "success": success, "sum_reward": metrics["sum_rewards"][i],
                     "max_reward": metrics["max_rewards"][i], "direction": ep.direction,
                     "unit": "m" if ep.direction in TRANSLATIONS else "rad",
                     "magnitude": ep.magnitude if condition != "none" else 0.0, "arm": ep.arm,
                 })
+            rows.append(row)
+            episodes.extend(cell_episodes)
+            timing.append(cell_timing)
+            with cells_log.open("a") as f:
+                f.write(json.dumps({"fingerprint": fingerprint, "row": row, "episodes": cell_episodes,
+                                    "timing": cell_timing}) + "\n")
             progress.update()
         del policy
     progress.close()
