@@ -73,6 +73,8 @@ def test_commands_chain_each_stage_to_the_next(tmp_path):
     assert _stage(stages, "act").command is None  # a given checkpoint is used, never retrained
     corrective = _stage(stages, "corrective").command()
     assert "--chunk_size=10" in corrective  # the base's chunk, read from its config.json
+    assert corrective[1].endswith("configs/perturb/transfer_state.yaml") and Path(corrective[1][14:]).is_file()
+    assert not any(a.startswith(("--magnitude_min", "--mode")) for a in corrective)  # unset: the yaml's
     assert f"--source.root={tmp_path / 'out' / 'demos'}" in corrective
     orpa = _stage(stages, "orpa_continuous").command()
     assert f"--policy.base_policy_path={act}" in orpa and "--policy.feedback_mode=continuous" in orpa

@@ -44,10 +44,10 @@ class Sizes:
 
 PRESETS: dict[tuple[str, bool], Sizes] = {
     # The CPU demo. act/orpa steps are the yamls' (configs/policy/act_state.yaml, act_orpa_state.yaml).
-    ("state", False): Sizes(50, (480, 640), 3300, (), 2, 3000, (), 20, 2),
+    ("state", False): Sizes(50, (480, 640), 3300, (), 4, 3000, (), 20, 2),
     ("state", True): Sizes(3, (480, 640), 20, tuple(TINY_ACT), 1, 20, tuple(TINY_ORPA), 2, 1),
     # The paper's vision setting (GPU work): steps of act_vision.yaml / act_orpa_vision.yaml.
-    ("vision", False): Sizes(50, (480, 640), 100_000, (), 2, 50_000, (), 50, 2),
+    ("vision", False): Sizes(50, (480, 640), 100_000, (), 4, 50_000, (), 50, 2),
     ("vision", True): Sizes(3, (96, 128), 10, tuple(TINY_ACT), 1, 10, tuple(TINY_ORPA), 2, 1),
 }
 
@@ -72,17 +72,20 @@ class ActConfig:
 
 @dataclass
 class CorrectiveConfig:
+    """Flags left unset come from config_path (the project's perturb flags), then from lerobot-orpa-perturb."""
+
     root: str | None = None  # a corrective dataset of your own (skips perturb); default <output_dir>/corrective
     repo_id: str | None = None  # default local/orpa_<task>_corrective
-    mode: str = "resim"
-    directions: list[str] | None = None  # default: perturb's (the six translations)
-    magnitude_min: float = 0.01
-    magnitude_max: float = 0.05
-    arm: str = "both"
-    good_fraction: float = 0.1
+    config_path: str | None = None  # default configs/perturb/<task>_<tier>.yaml, else configs/perturb/transfer_state.yaml
     episodes_per_demo: int | None = None
-    seed: int = 0
-    num_workers: int = 2
+    mode: str | None = None
+    directions: list[str] | None = None
+    magnitude_min: float | None = None
+    magnitude_max: float | None = None
+    arm: str | None = None
+    good_fraction: float | None = None
+    seed: int | None = None
+    num_workers: int | None = None
     args: list[str] = field(default_factory=list)  # more lerobot-orpa-perturb flags
 
 
@@ -184,6 +187,9 @@ def config_file(path: str | None, default: str) -> str:
     if not p.is_absolute() and not p.exists() and (REPO_ROOT / p).exists():
         p = REPO_ROOT / p
     if not p.exists():
-        raise ValueError(f"config file {p} not found; pass an existing yaml (--act.config_path / --orpa.config_path)")
+        raise ValueError(
+            f"config file {p} not found; pass an existing yaml (--act.config_path / --orpa.config_path / "
+            "--corrective.config_path)"
+        )
     return str(p)
 

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from lerobot_orpa.pipeline.checks import checkpoint_problem, dataset_problem, results_problem
-from lerobot_orpa.pipeline.config import PipelineConfig, config_file
+from lerobot_orpa.pipeline.config import REPO_ROOT, PipelineConfig, config_file
 
 PRETRAINED = Path("checkpoints") / "last" / "pretrained_model"
 # act_ik's make_checkpoint, parsed with draccus.parse: its `python -m` entry (draccus.wrap) cannot read the
@@ -97,7 +97,7 @@ def build(cfg: PipelineConfig) -> list[Stage]:
     stages.append(Stage(
         "corrective", corrective_root, lambda: dataset_problem(corrective_root, corrective_id),
         None if c.root else lambda: [
-            cli("lerobot-orpa-perturb"),
+            cli("lerobot-orpa-perturb"), f"--config_path={_perturb_config(cfg)}",
             *_flags(**{"source.repo_id": demos_id, "source.root": demos_root}, repo_id=corrective_id,
                     root=corrective_root, task=cfg.task, mode=c.mode, directions=c.directions,
                     magnitude_min=c.magnitude_min, magnitude_max=c.magnitude_max, arm=c.arm,
@@ -142,6 +142,14 @@ def build(cfg: PipelineConfig) -> list[Stage]:
                  *cfg.benchmark.args],
     ))
     return stages
+
+
+def _perturb_config(cfg: PipelineConfig) -> str:
+    """The task's perturb flags if the project has them, else the reference ones (cube transfer, state tier)."""
+    if cfg.corrective.config_path:
+        return config_file(cfg.corrective.config_path, "")
+    own = REPO_ROOT / f"configs/perturb/{cfg.short}_{cfg.tier}.yaml"
+    return str(own if own.exists() else REPO_ROOT / "configs/perturb/transfer_state.yaml")
 
 
 def _vision_inputs(height: int, width: int) -> list[str]:
