@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from factories import dataset_features, make_tiny_act, write_dataset
 from lerobot.configs.policies import PreTrainedConfig
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-from factories import dataset_features, make_tiny_act, write_dataset
 from lerobot_orpa.pipeline.config import (
     PRESETS,
     ActConfig,
@@ -145,7 +145,7 @@ def _snapshot(root: Path) -> dict:
 def quick_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("pipeline") / "state_quick"
     cmd = [str(Path(sys.executable).parent / "lerobot-orpa-pipeline"), "--quick=true", f"--output_dir={out}"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return out, proc.stdout
 

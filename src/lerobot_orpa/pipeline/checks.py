@@ -16,7 +16,7 @@ def dataset_problem(root: Path, repo_id: str) -> str | None:
 
     try:
         dataset = LeRobotDataset(repo_id, root=root, video_backend="pyav")  # no decoding; skips torchcodec's probe
-    except Exception as e:  # a truncated or foreign folder
+    except Exception as e:  # noqa: BLE001  (a truncated or foreign folder: any error means "not complete")
         return f"{root} does not load as a LeRobotDataset ({type(e).__name__}: {e})"
     if dataset.num_episodes < 1:
         return f"{root} holds no episodes"

@@ -8,7 +8,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from lerobot_orpa.pipeline.checks import checkpoint_problem, dataset_problem, results_problem
+from lerobot_orpa.pipeline.checks import (
+    checkpoint_problem,
+    dataset_problem,
+    results_problem,
+)
 from lerobot_orpa.pipeline.config import REPO_ROOT, PipelineConfig, config_file
 
 PRETRAINED = Path("checkpoints") / "last" / "pretrained_model"

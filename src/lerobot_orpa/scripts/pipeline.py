@@ -16,6 +16,7 @@ from lerobot_orpa.pipeline.config import PipelineConfig, resolve, validate
 from lerobot_orpa.pipeline.run import StageError, run_pipeline
 from lerobot_orpa.pipeline.stages import build
 
+
 def pipeline(cfg: PipelineConfig) -> dict[str, str]:
     validate(cfg)
     cfg = resolve(cfg)
