@@ -118,5 +118,6 @@ class ActIkPolicy(PreTrainedPolicy):
 
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor]) -> Tensor:
-        self.eval()
+        if self.training:  # a full eval() walk every step costs milliseconds
+            self.eval()
         return self.correct(self.base.select_action(batch), batch)

@@ -215,9 +215,14 @@ class ActOrpaPolicy(PreTrainedPolicy):
         residual = self._residual(feedback, base_chunk, context)
         return torch.where(given[:, None, None], base_chunk + residual, base_chunk)
 
+    def _ensure_eval(self) -> None:
+        """lerobot's loops may leave the policy in train mode; a full eval() walk per step costs ms."""
+        if self.training:
+            self.eval()
+
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor]) -> Tensor:
-        self.eval()
+        self._ensure_eval()
         chunk, maps = self._base_chunk(batch)
         feedback = read_feedback(batch, chunk.shape[0], chunk.device)
         return self._corrected(feedback, chunk, self._context_of(batch, maps))
@@ -226,7 +231,7 @@ class ActOrpaPolicy(PreTrainedPolicy):
     def select_action(self, batch: dict[str, Tensor]) -> Tensor:
         """ACT's chunk queue; feedback that changes mid-chunk re-corrects the rest of the chunk at once,
         from the chunk's own context, without re-running the base."""
-        self.eval()
+        self._ensure_eval()
         if self._chunk is None or self._step >= self.config.n_action_steps:
             chunk, maps = self._base_chunk(batch)
             self._chunk = chunk
