@@ -2,4 +2,4 @@
 # The base ACT on the demos (a short run; configs/policy/act_state.yaml trains 3300 steps).
 source "$(dirname "$0")/_common.sh"
 $BIN/lerobot-train --config_path=configs/policy/act_state.yaml --dataset.repo_id=local/example_demos \
-    --dataset.root="$OUT/demos" --output_dir="$OUT/act" --steps=200 --save_freq=200
+    --dataset.root="$OUT/demos" --output_dir="$OUT/act" --steps=100 --save_freq=100

@@ -6,4 +6,4 @@ MODE=${MODE:-discrete}
 $BIN/lerobot-train --config_path=configs/policy/act_orpa_state.yaml \
     --policy.base_policy_path="$OUT/act/checkpoints/last/pretrained_model" --policy.feedback_mode="$MODE" \
     --dataset.repo_id=local/example_corrective --dataset.root="$OUT/corrective" \
-    --output_dir="$OUT/orpa_$MODE" --steps=200 --save_freq=200
+    --output_dir="$OUT/orpa_$MODE" --steps=100 --save_freq=100
