@@ -284,3 +284,16 @@ def test_vision_tier_reuses_the_base_backbone(tmp_path):
     corrected = policy.select_action(pre(with_feedback(obs, Feedback.directional("too_low", 0.02))))
     assert not torch.equal(plain, corrected)
     assert len(policy._context["image_features"]) == 1
+
+
+def test_dataset_mode_normalizes_the_recorded_chunk_like_the_base_action(base):
+    from factories import act_stats
+
+    from lerobot_orpa.feedback import PERTURBED_ACTION
+
+    cfg = orpa_config(base, base_chunk_source="dataset")
+    pre, _ = make_act_orpa_pre_post_processors(cfg)
+    chunk = torch.randn(10, STATE_DIM)
+    out = pre({**observations(1)[0], PERTURBED_ACTION: chunk})
+    stats = act_stats()["action"]
+    assert torch.allclose(out[PERTURBED_ACTION], (chunk - stats["mean"]) / stats["std"], atol=1e-5)

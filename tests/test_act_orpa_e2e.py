@@ -85,69 +85,43 @@ def assert_base_weights_identical(ckpt: Path, base: Path) -> None:
         assert w.dtype == v.dtype and w.numpy().tobytes() == v.numpy().tobytes(), k
 
 
-def test_dataset_mode_learns_each_tokens_offset_and_keeps_the_base_intact(tmp_path):
-    """Perturbed chunk = reference − offset(word): the residual must recover offset(word)."""
-    base = make_tiny_act(tmp_path / "act", chunk_size=CHUNK)
-    offsets = toy_offsets(WORDS)
-    offsets["good"][:] = 0
-    rng = np.random.default_rng(0)
-    episodes = []
-    for e in range(10):
-        word = WORDS[e % len(WORDS)]
-        ref = (rng.normal(size=(FRAMES, STATE_DIM)) * 0.3).astype(np.float32)
-        episodes.append(
-            [
-                {
-                    **random_obs(rng),
-                    "action": ref[t],
-                    PERTURBED_ACTION: ref[np.minimum(np.arange(t, t + CHUNK), FRAMES - 1)] - offsets[word],
-                    **feedback_frame(word),
-                }
-                for t in range(FRAMES)
-            ]
-        )
-    write_dataset(tmp_path / "ds", "toy/orpa", dataset_features(chunk_size=CHUNK), episodes)
-    ckpt = train(base, tmp_path / "ds", tmp_path / "out", "--steps=400", "--policy.base_chunk_source=dataset")
-
-    assert_base_weights_identical(ckpt, base)
-    policy, pre, post = load_trained(ckpt)
-    act = ACTPolicy.from_pretrained(base)
-    act_pre, act_post = make_pre_post_processors(act.config, pretrained_path=str(base))
-    errors = []
-    for _ in range(5):
-        obs = {k: torch.from_numpy(v) for k, v in random_obs(rng).items()}
-        plain = chunk_for(policy, pre, post, obs, "none")
-        act_chunk = act.predict_action_chunk(act_pre(obs))
-        act_chunk = torch.stack([act_post(act_chunk[:, i]) for i in range(CHUNK)], 1)[0].numpy()
-        assert np.array_equal(plain, act_chunk)
-        for word in WORDS:
-            errors.append(np.abs(chunk_for(policy, pre, post, obs, word) - plain - offsets[word]).mean())
-    # offsets are uniform in ±0.2 (mean |offset| 0.1); recovered within a tenth of that scale on average
-    assert np.mean(errors) < 0.02, errors
-
-
-def test_policy_mode_runs_the_frozen_base_and_learns_the_correction(tmp_path):
-    """Constant observation, so the base's chunk B is constant; reference = B[0] + offset(word)."""
+@pytest.mark.parametrize("mode", ["policy", "dataset"])
+def test_training_learns_each_tokens_offset_and_keeps_the_base_intact(tmp_path, mode):
+    """Each episode holds one observation o_e, so the base's chunk B_e is constant over it; the reference is
+    B_e[0] + offset(word). `policy` mode runs the base to get B_e, `dataset` mode reads it from
+    observation.perturbed_action. Either way the residual must turn B_e into B_e[0] + offset(word)."""
     base = make_tiny_act(tmp_path / "act", chunk_size=CHUNK)
     act = ACTPolicy.from_pretrained(base)
     act_pre, act_post = make_pre_post_processors(act.config, pretrained_path=str(base))
     rng = np.random.default_rng(1)
-    obs_np = random_obs(rng)
-    obs = {k: torch.from_numpy(v) for k, v in obs_np.items()}
-    b = act.predict_action_chunk(act_pre(obs))
-    b0 = act_post(b[:, 0])[0].numpy()
     offsets = toy_offsets(WORDS)
+    offsets["good"][:] = 0
+    scenes = []
+    for _ in range(3):
+        obs_np = random_obs(rng)
+        b = act.predict_action_chunk(act_pre({k: torch.from_numpy(v) for k, v in obs_np.items()}))
+        scenes.append((obs_np, torch.stack([act_post(b[:, i]) for i in range(CHUNK)], 1)[0].numpy()))
     episodes = [
-        [{**obs_np, "action": b0 + offsets[w], **feedback_frame(w)} for _ in range(FRAMES)] for w in WORDS for _ in (0, 1)
+        [
+            {**obs_np, "action": chunk[0] + offsets[w], PERTURBED_ACTION: chunk, **feedback_frame(w)}
+            for _ in range(FRAMES)
+        ]
+        for obs_np, chunk in scenes
+        for w in WORDS
     ]
-    write_dataset(tmp_path / "ds", "toy/orpa", dataset_features(), episodes)
-    ckpt = train(base, tmp_path / "ds", tmp_path / "out", "--steps=300", "--policy.base_chunk_source=policy")
+    write_dataset(tmp_path / "ds", "toy/orpa", dataset_features(chunk_size=CHUNK), episodes)
+    ckpt = train(base, tmp_path / "ds", tmp_path / "out", "--steps=300", f"--policy.base_chunk_source={mode}")
 
     assert_base_weights_identical(ckpt, base)
     policy, pre, post = load_trained(ckpt)
-    for w in WORDS:
-        final = chunk_for(policy, pre, post, obs, w)
-        assert np.abs(final - (b0 + offsets[w])).mean() < 0.03, w
+    errors = []
+    for obs_np, chunk in scenes:
+        obs = {k: torch.from_numpy(v) for k, v in obs_np.items()}
+        assert np.array_equal(chunk_for(policy, pre, post, obs, "none"), chunk)
+        for w in WORDS:
+            errors.append(np.abs(chunk_for(policy, pre, post, obs, w) - (chunk[0] + offsets[w])).mean())
+    # offsets are uniform in ±0.2 rad (mean |offset| 0.1): recovered to a fifth of that on average
+    assert np.mean(errors) < 0.02, errors
 
 
 def test_lerobot_eval_runs_an_orpa_checkpoint_on_the_stock_aloha_env_like_its_base(tmp_path):
@@ -182,12 +156,14 @@ def test_lerobot_eval_runs_an_orpa_checkpoint_on_the_stock_aloha_env_like_its_ba
         )
         return json.loads((out / "eval_info.json").read_text())
 
+    def outcome(info: dict) -> list:
+        return [[t["metrics"][k] for k in ("sum_rewards", "max_rewards", "successes")] for t in info["per_task"]]
+
     orpa_info = evaluate(ckpt, tmp_path / "eval_orpa")
     act_info = evaluate(base, tmp_path / "eval_act")
-    assert orpa_info["per_episode"][0]["seed"] == act_info["per_episode"][0]["seed"] == 3
-    for key in ("sum_reward", "max_reward", "success"):
-        assert orpa_info["per_episode"][0][key] == act_info["per_episode"][0][key]
-    assert list((tmp_path / "eval_orpa" / "videos").rglob("*.mp4"))
+    assert orpa_info["overall"]["n_episodes"] == act_info["overall"]["n_episodes"] == 1
+    assert outcome(orpa_info) == outcome(act_info)
+    assert [Path(p).suffix for p in orpa_info["overall"]["video_paths"]] == [".mp4"]
 
 
 def test_two_process_accelerate_training_saves_the_frozen_base_once(tmp_path):
@@ -231,6 +207,7 @@ def test_two_process_accelerate_training_saves_the_frozen_base_once(tmp_path):
         cwd=tmp_path,
     )
     assert "Effective batch size: 4 x 2 = 8" in proc.stdout + proc.stderr
-    ckpts = list((out / "checkpoints").glob("*/pretrained_model/model.safetensors"))
-    assert len(ckpts) == 1
+    ckpts = {p.resolve() for p in (out / "checkpoints").glob("*/pretrained_model/model.safetensors")}
+    assert len(ckpts) == 1, ckpts  # `last` links to the one checkpoint written
+    ckpts = sorted(ckpts)
     assert_base_weights_identical(ckpts[0].parent, base)

@@ -54,15 +54,22 @@ class FeedbackBatchStep(ObservationProcessorStep):
         return features
 
 
-def _base_features(base_cfg, config) -> dict[str, PolicyFeature]:
-    """What gets normalized: the base's own inputs and action, plus the recorded perturbed chunk
-    (as an action) when training reads it."""
-    features = {**base_cfg.input_features, **base_cfg.output_features}
-    if config.base_chunk_source == "dataset":
-        features[PERTURBED_ACTION] = PolicyFeature(
-            type=FeatureType.ACTION, shape=(base_cfg.chunk_size, *base_cfg.action_feature.shape)
-        )
-    return features
+def _perturbed_chunk_normalizer(base_cfg, stats) -> NormalizerProcessorStep:
+    """The recorded perturbed chunk, normalized exactly as the base's action.
+
+    lerobot's normalizer leaves ACTION-typed keys of the observation alone, so the chunk is declared as a
+    state-typed feature whose mode is the action's.
+    """
+    action_mode = base_cfg.normalization_mapping[FeatureType.ACTION.value]
+    return NormalizerProcessorStep(
+        features={
+            PERTURBED_ACTION: PolicyFeature(
+                type=FeatureType.STATE, shape=(base_cfg.chunk_size, *base_cfg.action_feature.shape)
+            )
+        },
+        norm_map={FeatureType.STATE.value: action_mode},
+        stats={PERTURBED_ACTION: stats[ACTION]},
+    )
 
 
 def make_act_orpa_pre_post_processors(
@@ -77,20 +84,21 @@ def make_act_orpa_pre_post_processors(
     frozen base must see inputs scaled as in its own training."""
     base_cfg = act_config_from_dict(config.base_config)
     stats = read_base_stats(config.base_policy_path)
+    input_steps = [
+        RenameObservationsProcessorStep(rename_map={}),
+        AddBatchDimensionProcessorStep(),
+        FeedbackBatchStep(),
+        DeviceProcessorStep(device=config.device),
+        NormalizerProcessorStep(
+            features={**base_cfg.input_features, **base_cfg.output_features},
+            norm_map=base_cfg.normalization_mapping,
+            stats=stats,
+        ),
+    ]
     if config.base_chunk_source == "dataset":
-        stats = {**stats, PERTURBED_ACTION: stats[ACTION]}
+        input_steps.append(_perturbed_chunk_normalizer(base_cfg, stats))
     return make_policy_processor_pipelines(
-        input_steps=[
-            RenameObservationsProcessorStep(rename_map={}),
-            AddBatchDimensionProcessorStep(),
-            FeedbackBatchStep(),
-            DeviceProcessorStep(device=config.device),
-            NormalizerProcessorStep(
-                features=_base_features(base_cfg, config),
-                norm_map=base_cfg.normalization_mapping,
-                stats=stats,
-            ),
-        ],
+        input_steps=input_steps,
         output_steps=[
             UnnormalizerProcessorStep(
                 features=base_cfg.output_features, norm_map=base_cfg.normalization_mapping, stats=stats
