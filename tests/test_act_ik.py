@@ -125,3 +125,18 @@ def test_make_checkpoint_writes_act_ik_and_refuses_to_overwrite(checkpoints, tmp
     with pytest.raises(ValueError, match="policy.feedback_mode"):
         make_checkpoint(MakeCheckpointConfig(base=str(checkpoints["base"]), out=str(tmp_path / "x"), feedback_mode="loud"))
     assert not (tmp_path / "x").exists() and [p.name for p in tmp_path.iterdir()] == ["taken"]
+
+
+def test_the_documented_make_checkpoint_command_writes_a_loadable_checkpoint(checkpoints, tmp_path):
+    import subprocess
+    import sys
+
+    out = tmp_path / "ik"
+    proc = subprocess.run(
+        [sys.executable, "-m", "lerobot_orpa.policies.act_ik.make_checkpoint", f"--base={checkpoints['base']}",
+         f"--out={out}", "--feedback_mode=continuous"],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    config = PreTrainedConfig.from_pretrained(out)
+    assert config.type == "act_ik" and config.feedback_mode == "continuous"

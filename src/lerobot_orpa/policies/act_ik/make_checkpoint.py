@@ -7,7 +7,6 @@ The folder is written beside --out and moved into place at the end, so a failed 
 half-checkpoint at --out.
 """
 
-from __future__ import annotations
 
 import shutil
 import tempfile
