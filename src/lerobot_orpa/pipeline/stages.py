@@ -16,14 +16,6 @@ from lerobot_orpa.pipeline.checks import (
 from lerobot_orpa.pipeline.config import REPO_ROOT, PipelineConfig, config_file
 
 PRETRAINED = Path("checkpoints") / "last" / "pretrained_model"
-# act_ik's make_checkpoint, parsed with draccus.parse: its `python -m` entry (draccus.wrap) cannot read the
-# postponed annotations of that module (`from __future__ import annotations`) in draccus 0.10.
-MAKE_ACT_IK = (
-    "import draccus; from lerobot_orpa.policies.act_ik.make_checkpoint import MakeCheckpointConfig, make_checkpoint; "
-    "print('act_ik checkpoint written to', make_checkpoint(draccus.parse(MakeCheckpointConfig)))"
-)
-
-
 @dataclass
 class Stage:
     """One step of the pipeline.
@@ -133,7 +125,7 @@ def build(cfg: PipelineConfig) -> list[Stage]:
         stages.append(Stage(  # make_checkpoint writes beside --out and moves into place itself
             f"act_ik_{mode}", ik_dir, lambda ik_dir=ik_dir: checkpoint_problem(ik_dir),
             lambda ik_dir=ik_dir, mode=mode: [
-                sys.executable, "-c", MAKE_ACT_IK,
+                sys.executable, "-m", "lerobot_orpa.policies.act_ik.make_checkpoint",
                 *_flags(base=act_ckpt, out=ik_dir, offset_size=cfg.act_ik.offset_size,
                         rotation_size=cfg.act_ik.rotation_size, feedback_mode=mode),
             ],
