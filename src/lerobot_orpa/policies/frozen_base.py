@@ -140,3 +140,17 @@ class FrozenACTConfig(PreTrainedConfig):
     def normalization_mapping(self) -> dict[str, NormalizationMode]:
         """The base's mapping: what the base sees is normalized as it was in the base's training."""
         return {k: NormalizationMode(v) for k, v in self.base_config["normalization_mapping"].items()}
+
+    def get_scheduler_preset(self) -> None:
+        return None
+
+    def validate_features(self) -> None:
+        """The features are the base's; the policy checks a dataset's against them."""
+
+    @property
+    def observation_delta_indices(self) -> None:
+        return None
+
+    @property
+    def reward_delta_indices(self) -> None:
+        return None

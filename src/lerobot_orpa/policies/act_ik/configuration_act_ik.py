@@ -44,22 +44,8 @@ class ActIkConfig(FrozenACTConfig):
         return "policy"
 
     def get_optimizer_preset(self):
-        raise NotImplementedError("act_ik has nothing to train; evaluate it with lerobot-eval")
-
-    def get_scheduler_preset(self) -> None:
-        return None
-
-    def validate_features(self) -> None:
-        """The features are the base's (make_checkpoint copies them)."""
-
-    @property
-    def observation_delta_indices(self) -> None:
-        return None
+        raise ValueError("act_ik has nothing to train: make a checkpoint with `python -m lerobot_orpa.policies.act_ik.make_checkpoint` and evaluate it with lerobot-eval")
 
     @property
     def action_delta_indices(self) -> None:
-        return None
-
-    @property
-    def reward_delta_indices(self) -> None:
         return None

@@ -77,20 +77,6 @@ class ActOrpaConfig(FrozenACTConfig):
     def get_optimizer_preset(self) -> AdamConfig:
         return AdamConfig(lr=self.optimizer_lr, weight_decay=self.optimizer_weight_decay)
 
-    def get_scheduler_preset(self) -> None:
-        return None
-
-    def validate_features(self) -> None:
-        """Checked against the base in the policy, which knows the base's features."""
-
-    @property
-    def observation_delta_indices(self) -> None:
-        return None
-
     @property
     def action_delta_indices(self) -> list[int]:
         return list(range(self.base_chunk_size))
-
-    @property
-    def reward_delta_indices(self) -> None:
-        return None
