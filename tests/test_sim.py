@@ -27,6 +27,16 @@ def test_scripted_demos_succeed_on_at_least_9_of_10_seeds(task):
     assert sum(successes) >= 9, successes
 
 
+
+@pytest.mark.parametrize("seed", [1, 8, 25])  # cubes whose demos once ended on the (roll, rotate) = (-pi, pi) branch
+def test_transfer_demos_stay_on_one_wrist_branch(seed):
+    """A demo whose forearm roll and wrist rotate end up at +-pi is the same grasp in other joints: a second
+    mode in the demos that ACT averages into a miss."""
+    actions = scripted_trajectory(TRANSFER_CUBE, sample_object_pose(TRANSFER_CUBE, np.random.default_rng(seed)))
+    roll, right_rotate = actions[:, [3, 10]], actions[:, 12]
+    assert np.abs(roll).max() < 0.5, np.abs(roll).max(axis=0)
+    assert np.abs(right_rotate).max() < 0.5, np.abs(right_rotate).max()
+
 def test_transfer_success_requires_the_left_gripper_to_hold_the_cube():
     pose = sample_object_pose(TRANSFER_CUBE, np.random.default_rng(3))
     actions = scripted_trajectory(TRANSFER_CUBE, pose)
@@ -115,6 +125,35 @@ def test_perturbation_offsets_the_arm_and_keeps_the_timing():
         sims.append(sim.gripper_pose("right")[0])
     shift = sims[1] - sims[0]
     assert shift[0] == pytest.approx(-0.03, abs=0.008) and np.abs(shift[1:]).max() < 0.008
+
+
+def test_a_perturbed_plan_moves_the_other_arm_as_in_the_reference():
+    """The handover grip is planned from the cube in hand; a right-arm offset moves that cube, but the
+    left arm keeps the reference's plan, so a corrective pair differs only by the offset."""
+    task = TRANSFER_CUBE
+    pose = sample_object_pose(task, np.random.default_rng(0))
+    ref = scripted_trajectory(task, pose)
+    bad = scripted_trajectory(task, pose, EEPerturbation("right", np.array([0, 0.03, 0, 0, 0, 0])))
+    assert np.abs(bad[:, 7:13] - ref[:, 7:13]).max() > 0.05
+    assert np.abs(bad[:, :6] - ref[:, :6]).max() < 0.1
+
+
+def _left_grip_at(task, pose, actions, step):
+    sim = AlohaSim(task)
+    sim.reset(pose)
+    for a in actions[:step]:
+        sim.step(a)
+    return sim.gripper_pose("left")[0]
+
+
+def test_the_idle_left_arm_takes_a_different_path_in_each_transfer_demo():
+    task, step = TRANSFER_CUBE, dict(PHASES[TRANSFER_CUBE])["grasp"]
+    grips = []
+    for seed in range(4):
+        pose = sample_object_pose(task, np.random.default_rng(seed))
+        grips.append(_left_grip_at(task, pose, scripted_trajectory(task, pose), step))
+    spread = np.ptp(np.asarray(grips), axis=0)
+    assert spread.max() > 0.01 and spread.max() < 0.12, spread
 
 
 @pytest.mark.parametrize(

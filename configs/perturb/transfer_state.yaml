@@ -11,6 +11,6 @@ start_phase: start
 good_fraction: 0.1
 episodes_per_demo: 4
 seed: 0
-num_workers: 1
+num_workers: 2
 mode: resim
 chunk_size: 50

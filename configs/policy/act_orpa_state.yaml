@@ -8,12 +8,12 @@ policy:
   push_to_hub: false
   feedback_mode: discrete
   use_arm: true
-  base_chunk_source: policy
+  base_chunk_source: dataset
   residual_clamp: [0.3]
   optimizer_lr: 3.0e-4
 batch_size: 32
-steps: 3000
-save_freq: 3000
+steps: 600
+save_freq: 600
 log_freq: 100
 num_workers: 2
 wandb:

@@ -1,5 +1,9 @@
-# Base ACT, state tier: joint state + object pose, no images. Trains on a 2-core CPU in minutes.
-# lerobot-train --config_path=configs/policy/act_state.yaml --dataset.repo_id=<id> --dataset.root=<dir> --output_dir=<dir>
+# Base ACT, state tier: joint state + object pose, no images. Trains on a 2-core CPU in about 7 minutes.
+# OMP_NUM_THREADS=1 lerobot-train --config_path=configs/policy/act_state.yaml --dataset.repo_id=<id> \
+#   --dataset.root=<dir> --output_dir=<dir>
+# No VAE: on scripted demos its latent collapses to zero anyway, and it is 4 of ACT's layers, run on 50
+# action tokens: without it a step costs a quarter (0.21 vs 0.84 s per batch of 32, one thread). One torch
+# thread plus one loader worker is the fastest split of 2 cores (2 threads: 0.31 s per batch).
 policy:
   type: act
   device: cpu
@@ -12,15 +16,16 @@ policy:
   optimizer_lr: 1.0e-4
   optimizer_lr_backbone: 1.0e-4
   pretrained_backbone_weights: null
+  use_vae: false
   normalization_mapping:
     VISUAL: MEAN_STD
     STATE: MEAN_STD
     ENV: MIN_MAX
     ACTION: MEAN_STD
 batch_size: 32
-steps: 3300
-save_freq: 3300
+steps: 1500
+save_freq: 1500
 log_freq: 100
-num_workers: 2
+num_workers: 1
 wandb:
   enable: false

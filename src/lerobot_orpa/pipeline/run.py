@@ -65,6 +65,9 @@ def _run(stage: Stage, head: str, out: Path) -> None:
     env = {**os.environ, "HF_HUB_OFFLINE": os.environ.get("HF_HUB_OFFLINE", "1")}
     env.setdefault("MUJOCO_GL", "egl")
     env.setdefault("WANDB_MODE", "disabled")
+    # Small CPU models: one torch thread beside one loader worker beats two threads on 2 cores
+    # (configs/policy/act_state.yaml); a user's own setting wins.
+    env.setdefault("OMP_NUM_THREADS", "1")
     with open(log, "wb") as f:
         proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env)
         try:

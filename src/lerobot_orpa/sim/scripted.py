@@ -53,10 +53,22 @@ START_GRIPPER = float(normalize_puppet_gripper_position(START_ARM_POSE[6]))
 _ARM_BASE = {"left": np.array([-0.469, 0.5]), "right": np.array([0.469, 0.5])}
 PICK_PITCH = np.pi / 3  # cube grasp: 60 degrees below horizontal
 GRASP_DZ = 0.012  # grip point above the cube centre, so the tilted fingertips clear the table
+# Cube transfer: the left arm idles while the right arm picks; on one fixed path it is a clock, and ACT
+# learns to read the phase from it, so a left-arm fault of 2 cm made the *right* arm miss the cube (0 of 7
+# `too_close` episodes touched it). Its waypoint halfway to the meet point is moved per demo, uniformly
+# within this many metres per axis, drawn from the object pose (the same demo always gets the same path).
+IDLE_JITTER = 0.03
 # Integral gain on the arm joints' tracking error in the joint task (grippers are left as commanded).
 _KI = 0.05
 _MAX_CORRECTION = 0.15  # rad
 _ARM_JOINTS = np.array([1.0] * 6 + [0.0] + [1.0] * 6 + [0.0])
+# Where the wrist angle crosses 0 on the way to a grasp, forearm roll and wrist rotate line up and the weld
+# can spin them against each other: unrestrained, 8 of 50 transfer demos ended on the equivalent
+# (roll, rotate) = (-pi, pi) branch, a second mode ACT cannot average. A spring to 0 and some damping on
+# the planning model's forearm roll keep every demo on one branch (peak roll 0.1 rad; 0.7 with a 5 cm
+# sideways offset of the right arm).
+_PLAN_ROLL_STIFFNESS = 200.0  # N m / rad; 20 still let 5 cm sideways offsets of the right arm flip
+_PLAN_ROLL_DAMPING = 10.0  # N m s / rad
 
 
 @dataclass
@@ -173,6 +185,9 @@ def _transfer_plan(cube, start, measured) -> _Plan:
     grip_l = held + np.array([-0.015, 0.0, 0.0])
     p0l, q0l = start["left"]
     p0r, q0r = start["right"]
+    pre_meet_l = grip_l + [-0.12, 0, 0]
+    jitter = np.random.default_rng(np.frombuffer(np.asarray(cube, dtype=np.float64).tobytes(), dtype=np.uint32))
+    idle_l = (p0l + pre_meet_l) / 2 + jitter.uniform(-IDLE_JITTER, IDLE_JITTER, 3)
     W = _Waypoint
     right = [
         W(0, p0r, q0r, START_GRIPPER),
@@ -186,8 +201,9 @@ def _transfer_plan(cube, start, measured) -> _Plan:
     ]
     left = [
         W(0, p0l, q0l, START_GRIPPER),
-        W(t["meet"], grip_l + [-0.12, 0, 0], q_meet_l, OPEN),
-        W(t["handover"], grip_l + [-0.12, 0, 0], q_meet_l, OPEN),
+        W(t["grasp"], idle_l, _slerp(q0l, q_meet_l, 0.5), OPEN),
+        W(t["meet"], pre_meet_l, q_meet_l, OPEN),
+        W(t["handover"], pre_meet_l, q_meet_l, OPEN),
         W(t["handover"] + 30, grip_l, q_meet_l, OPEN),
         W(t["retreat"] - 10, grip_l, q_meet_l, CLOSED),
         W(t["retreat"] + 40, grip_l + [-0.10, 0, 0], q_meet_l, CLOSED),
@@ -259,6 +275,11 @@ def _mocap_physics(task: str):
     model.eq_data[:, 6] = 1.0  # identity relative quaternion
     model.eq_solref[:] = [0.004, 1.0]
     model.eq_solimp[:, :3] = [0.95, 0.99, 0.001]
+    for arm in ARMS:
+        roll = model.name2id(f"vx300s_{arm}/forearm_roll", "joint")
+        model.jnt_stiffness[roll] = _PLAN_ROLL_STIFFNESS
+        model.qpos_spring[model.jnt_qposadr[roll]] = 0.0
+        model.dof_damping[model.jnt_dofadr[roll]] = _PLAN_ROLL_DAMPING
     return physics
 
 
@@ -269,12 +290,20 @@ def scripted_trajectory(task: str, object_pose, perturbation: EEPerturbation | N
     an integral term on each arm joint removes its steady tracking error (gravity sag, joint friction), so
     the joint task reaches what the mocap plan reached. Physics is deterministic, so replaying the returned
     actions in a fresh AlohaSim reproduces that run exactly. With a perturbation, that arm's grip-point
-    targets are offset from its start_step on (see EEPerturbation).
+    targets are offset from its start_step on (see EEPerturbation), and the targets planned from in-hand
+    object poses keep the unperturbed run's values: the other arm moves exactly as in the reference, so the
+    offset is the only thing that differs.
     """
-    from lerobot_orpa.sim.aloha_sim import AlohaSim
-
     check_task(task)
     pose = check_object_pose(task, object_pose)
+    measured = None if perturbation is None else _simulate(task, pose, None, None, _MEASURE_STEP[task] + 1)[1]
+    return _simulate(task, pose, perturbation, measured, EPISODE_STEPS)[0]
+
+
+def _simulate(task, pose, perturbation, measured, steps) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """`steps` actions of the plan, and the in-hand poses it measured (or was given as `measured`)."""
+    from lerobot_orpa.sim.aloha_sim import AlohaSim
+
     physics = _mocap_physics(task)
     with physics.reset_context():
         physics.data.qpos[:16] = START_ARM_POSE
@@ -286,13 +315,14 @@ def scripted_trajectory(task: str, object_pose, perturbation: EEPerturbation | N
         physics.data.mocap_quat[i] = physics.named.data.xquat[body]
     joint_sim = AlohaSim(task)
     joint_sim.reset(pose)
-    measured: dict[str, np.ndarray] = {}
+    given = measured is not None
+    measured = dict(measured) if given else {}
     plan = _PLANNERS[task](pose, start, measured)
     n_substeps = round(DT / physics.model.opt.timestep)
-    actions = np.zeros((EPISODE_STEPS, 14))
+    actions = np.zeros((steps, 14))
     integral = np.zeros(14)
-    for t in range(EPISODE_STEPS):
-        if t == _MEASURE_STEP[task]:
+    for t in range(steps):
+        if t == _MEASURE_STEP[task] and not given:
             measured.update(_measure(task, joint_sim.physics))
             plan = _PLANNERS[task](pose, start, measured)
         grippers = []
@@ -313,7 +343,8 @@ def scripted_trajectory(task: str, object_pose, perturbation: EEPerturbation | N
         actions[t] = reference + integral
         joint_sim.step(actions[t])
         integral = np.clip(integral + _KI * _ARM_JOINTS * (reference - joint_sim.qpos()), -_MAX_CORRECTION, _MAX_CORRECTION)
-    return actions
+    return actions, measured
+
 
 def replay(task: str, object_pose, actions, sim=None, on_frame=None) -> tuple[list[int], bool]:
     """Replay joint actions in the joint task; returns per-step rewards and whether the episode succeeded.

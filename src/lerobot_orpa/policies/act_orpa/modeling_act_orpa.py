@@ -6,7 +6,6 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 import torch
-import torch.nn.functional as F  # noqa: N812
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 from torch import Tensor, nn
@@ -247,7 +246,7 @@ class ActOrpaPolicy(PreTrainedPolicy):
         return action
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
-        """MSE(base chunk + residual, reference chunk), over valid steps of samples that carry feedback."""
+        """MSE(base chunk + residual, reference chunk) in joint units, over valid steps of samples with feedback."""
         if self.config.base_chunk_source == "dataset":
             if PERTURBED_ACTION not in batch:
                 raise ValueError(
@@ -272,12 +271,17 @@ class ActOrpaPolicy(PreTrainedPolicy):
         target = batch[ACTION]
         feedback = read_feedback(batch, target.shape[0], target.device)
         residual = self._residual(feedback, base_chunk, self._context_of(batch, maps))
-        final = base_chunk + residual
         valid = ~batch["action_is_pad"] & feedback.given[:, None]
-        err = F.mse_loss(final, target, reduction="none").mean(-1)
-        loss = (err * valid).sum() / valid.sum().clamp_min(1)
-        base_err = (F.mse_loss(base_chunk, target, reduction="none").mean(-1) * valid).sum()
+        n_valid = valid.sum().clamp_min(1)
+
+        def joint_mse(chunk: Tensor) -> Tensor:
+            # In joint units (rad; the gripper's normalized units), not the base's normalized ones: a joint
+            # the demos barely move (forearm roll, std ~0.02 rad) would otherwise outweigh the waist 100:1.
+            err = ((chunk - target) * self.action_scale).pow(2).mean(-1)
+            return (err * valid).sum() / n_valid
+
+        loss = joint_mse(base_chunk + residual)
         return loss, {
-            "base_mse": (base_err / valid.sum().clamp_min(1)).item(),
-            "residual_abs": residual.abs().mean().item(),
+            "base_mse": joint_mse(base_chunk).item(),
+            "residual_abs": (residual * self.action_scale).abs().mean().item(),
         }
