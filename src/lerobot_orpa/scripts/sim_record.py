@@ -133,8 +133,17 @@ def _episodes(cfg: SimRecordConfig, seeds: list[int]):
         yield from (simulate(cfg, s) for s in seeds)
         return
     ctx = multiprocessing.get_context("spawn")  # no fork of mujoco/EGL state
-    with ctx.Pool(cfg.num_workers, maxtasksperchild=20) as pool:
+    pool = ctx.Pool(cfg.num_workers, maxtasksperchild=20)
+    try:
         yield from pool.imap(_simulate_star, [(cfg, s) for s in seeds])
+        # Let the workers exit on their own: Pool.terminate() (what `with Pool` does) SIGTERMs them and
+        # hung once here in its handler threads after every episode had been written.
+        pool.close()
+    except BaseException:
+        pool.terminate()  # stopped early (enough demos, an error): nothing left worth waiting for
+        raise
+    finally:
+        pool.join()
 
 
 def sim_record(cfg: SimRecordConfig) -> Path:
