@@ -301,7 +301,8 @@ def scripted_trajectory(task: str, object_pose, perturbation: EEPerturbation | N
 
 
 def _simulate(task, pose, perturbation, measured, steps) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """`steps` actions of the plan, and the in-hand poses it measured (or was given as `measured`)."""
+    """`steps` actions of the plan, and the in-hand poses it measured (or was given as `measured`, used
+    from the measuring step on, as the reference uses its own)."""
     from lerobot_orpa.sim.aloha_sim import AlohaSim
 
     physics = _mocap_physics(task)
@@ -315,16 +316,15 @@ def _simulate(task, pose, perturbation, measured, steps) -> tuple[np.ndarray, di
         physics.data.mocap_quat[i] = physics.named.data.xquat[body]
     joint_sim = AlohaSim(task)
     joint_sim.reset(pose)
-    given = measured is not None
-    measured = dict(measured) if given else {}
-    plan = _PLANNERS[task](pose, start, measured)
+    in_hand: dict[str, np.ndarray] = {}  # until the measuring step, every plan uses the defaults
+    plan = _PLANNERS[task](pose, start, in_hand)
     n_substeps = round(DT / physics.model.opt.timestep)
     actions = np.zeros((steps, 14))
     integral = np.zeros(14)
     for t in range(steps):
-        if t == _MEASURE_STEP[task] and not given:
-            measured.update(_measure(task, joint_sim.physics))
-            plan = _PLANNERS[task](pose, start, measured)
+        if t == _MEASURE_STEP[task]:
+            in_hand = dict(measured) if measured is not None else _measure(task, joint_sim.physics)
+            plan = _PLANNERS[task](pose, start, in_hand)
         grippers = []
         for i, arm in enumerate(ARMS):
             pos, quat, grip = plan.target(arm, t)
@@ -343,7 +343,7 @@ def _simulate(task, pose, perturbation, measured, steps) -> tuple[np.ndarray, di
         actions[t] = reference + integral
         joint_sim.step(actions[t])
         integral = np.clip(integral + _KI * _ARM_JOINTS * (reference - joint_sim.qpos()), -_MAX_CORRECTION, _MAX_CORRECTION)
-    return actions, measured
+    return actions, in_hand
 
 
 def replay(task: str, object_pose, actions, sim=None, on_frame=None) -> tuple[list[int], bool]:
