@@ -27,7 +27,6 @@ def test_scripted_demos_succeed_on_at_least_9_of_10_seeds(task):
     assert sum(successes) >= 9, successes
 
 
-
 @pytest.mark.parametrize("seed", [1, 8, 25])  # cubes whose demos once ended on the (roll, rotate) = (-pi, pi) branch
 def test_transfer_demos_stay_on_one_wrist_branch(seed):
     """A demo whose forearm roll and wrist rotate end up at +-pi is the same grasp in other joints: a second
@@ -36,6 +35,7 @@ def test_transfer_demos_stay_on_one_wrist_branch(seed):
     roll, right_rotate = actions[:, [3, 10]], actions[:, 12]
     assert np.abs(roll).max() < 0.5, np.abs(roll).max(axis=0)
     assert np.abs(right_rotate).max() < 0.5, np.abs(right_rotate).max()
+
 
 def test_transfer_success_requires_the_left_gripper_to_hold_the_cube():
     pose = sample_object_pose(TRANSFER_CUBE, np.random.default_rng(3))

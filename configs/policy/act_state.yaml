@@ -1,9 +1,9 @@
 # Base ACT, state tier: joint state + object pose, no images. Trains on a 2-core CPU in about 7 minutes.
 # OMP_NUM_THREADS=1 lerobot-train --config_path=configs/policy/act_state.yaml --dataset.repo_id=<id> \
 #   --dataset.root=<dir> --output_dir=<dir>
-# No VAE: on scripted demos its latent collapses to zero anyway, and it is 4 of ACT's layers, run on 50
-# action tokens: without it a step costs a quarter (0.21 vs 0.84 s per batch of 32, one thread). One torch
-# thread plus one loader worker is the fastest split of 2 cores (2 threads: 0.31 s per batch).
+# No VAE: on scripted demos its latent collapses to zero anyway, and it is 4 of ACT's layers run on 50
+# action tokens. lerobot-train logged updt_s 1.18 s per batch of 32 with it (2 threads, 2 workers) and
+# 0.25-0.29 s without it (OMP_NUM_THREADS=1, 1 worker); docs/results.md has the runs.
 policy:
   type: act
   device: cpu

@@ -10,6 +10,7 @@ arm's side, and the meet/insert targets are corrected from where the objects rea
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import mujoco
@@ -296,8 +297,16 @@ def scripted_trajectory(task: str, object_pose, perturbation: EEPerturbation | N
     """
     check_task(task)
     pose = check_object_pose(task, object_pose)
-    measured = None if perturbation is None else _simulate(task, pose, None, None, _MEASURE_STEP[task] + 1)[1]
+    measured = None if perturbation is None else _reference_in_hand(task, pose.tobytes())
     return _simulate(task, pose, perturbation, measured, EPISODE_STEPS)[0]
+
+
+@functools.lru_cache(maxsize=64)
+def _reference_in_hand(task: str, pose_bytes: bytes) -> dict[str, np.ndarray]:
+    """The unperturbed plan's in-hand poses, run up to its measuring step once per pose: lerobot-orpa-perturb
+    makes several perturbed episodes of each demo."""
+    pose = np.frombuffer(pose_bytes, dtype=np.float64)
+    return _simulate(task, pose, None, None, _MEASURE_STEP[task] + 1)[1]
 
 
 def _simulate(task, pose, perturbation, measured, steps) -> tuple[np.ndarray, dict[str, np.ndarray]]:
