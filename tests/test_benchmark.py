@@ -288,17 +288,17 @@ def test_action_offset_reusing_its_correction_stays_within_the_ik_tolerance():
     offset = np.array([0.025, 0.0, 0.0, 0.0, 0.0, 0.0])
     fault = ActionOffset(kin, "right", offset)
     solves = 0
-    solve = kin.offset_joints
+    solve = kin.shift_joints
 
     def counted(*args, **kw):
         nonlocal solves
         solves += 1
         return solve(*args, **kw)
 
-    kin.offset_joints = counted
+    kin.shift_joints = counted
     for a in actions:
         executed = fault(a)
         moved = kin.fk(executed, "right")[0] - kin.fk(a, "right")[0]
         assert np.linalg.norm(moved - offset[:3]) < 4e-3
         np.testing.assert_array_equal(executed[:7], a[:7])  # the other arm is untouched
-    assert solves < len(actions) // 2, solves
+    assert 0 < solves < len(actions) // 2, solves

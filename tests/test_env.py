@@ -143,9 +143,12 @@ def test_operator_names_the_injected_direction_and_stays_silent_without_failure(
         assert (token, arm) == (TOKEN_ID[word], 2), word
         assert step == judge + 3  # spoken delay_steps after the judging moment
         expected = DIRECTIONS[word] * size
-        # within the fault's IK accuracy (3 mm, 0.03 rad) and tracking
+        # within the fault's IK accuracy (3 mm, 0.03 rad) and tracking; a translation fault leaves the
+        # orientation free (the smallest joint change), which turns the gripper by less than the operator's
+        # rotation tolerance, so it is seen but never named
         np.testing.assert_allclose(vector[:3], expected[:3], atol=0.006, err_msg=word)
-        np.testing.assert_allclose(vector[3:], expected[3:], atol=0.035, err_msg=word)
+        rotation_atol = 0.035 if word in ROTATIONS else 0.1
+        np.testing.assert_allclose(vector[3:], expected[3:], atol=rotation_atol, err_msg=word)
 
 
 def test_operator_discrete_mode_noise_and_repeat():

@@ -108,26 +108,30 @@ def grip_delta(kin, perturbed, reference, arm, t):
     return np.r_[kin.fk(perturbed[t], arm)[0] - kin.fk(reference[t], arm)[0], np.zeros(3)]
 
 
-def assert_moved_as_word(delta, word, magnitude):
-    """The gripper moved along the word's axis by ~magnitude (30%), and that axis dominates.
+# A re-planned perturbation (perception errors) lands within 30%, not 20%: the planner's forearm-roll spring
+# (sim.scripted._PLAN_ROLL_STIFFNESS) resists the wrist turn a sideways offset needs, and a 3 cm `too_far`
+# lands 3.7 cm (right arm) / 3.9 cm (left) far. Shifted actions (IK) land within IK's accuracy.
+REPLANNED_REL = 0.3
 
-    30%, not 20%: the planner's forearm-roll spring (sim.scripted._PLAN_ROLL_STIFFNESS) resists the wrist
-    turn a sideways offset needs, and a 3 cm `too_far` lands 3.7 cm (right arm) / 3.9 cm (left) far."""
+
+def assert_moved_as_word(delta, word, magnitude, rel=0.05):
+    """The gripper moved along the word's axis by ~magnitude (rel), and that axis dominates."""
     along = float(delta[:3] @ DIRECTIONS[word][:3])
-    assert along == pytest.approx(magnitude, rel=0.3), (word, delta)
+    assert along == pytest.approx(magnitude, rel=rel), (word, delta)
     assert token_for_error(delta, tolerance=0.2 * magnitude) == word, (word, delta)
 
 
-@pytest.mark.parametrize("mode", ["resim", "kinematic"])
+@pytest.mark.parametrize(("mode", "replan"), [("resim", False), ("resim", True), ("kinematic", False)])
 @pytest.mark.parametrize("arm", ["left", "right"])
 @pytest.mark.parametrize("word", TRANSLATIONS)
-def test_word_moves_gripper_that_way_at_grasp(demo, kin, mode, arm, word):
+def test_word_moves_gripper_that_way_at_grasp(demo, kin, mode, replan, arm, word):
     pose = sample_object_pose(TASK, np.random.default_rng(0))
     reference = LeRobotDataset("test/demo", root=demo).hf_dataset.with_format("numpy")["action"]
     reference = np.asarray(reference, dtype=np.float64)
     spec = EpisodeSpec(0, 0, word, MAG, arm, "start", 0, seed=0)
-    execution = run(Job(spec, mode, TASK, reference, pose))
-    assert_moved_as_word(grip_delta(kin, execution.perturbed, reference, arm, GRASP), word, MAG)
+    execution = run(Job(spec, mode, TASK, reference, pose, replan=replan))
+    rel = REPLANNED_REL if replan else 0.05
+    assert_moved_as_word(grip_delta(kin, execution.perturbed, reference, arm, GRASP), word, MAG, rel)
     other = "right" if arm == "left" else "left"
     assert np.linalg.norm(grip_delta(kin, execution.perturbed, reference, other, GRASP)) < 0.2 * MAG
 
@@ -155,7 +159,8 @@ def test_corrective_dataset_labels_and_alignment(corrective, demo, kin):
                                    rtol=1e-6)
         assert (col[FEEDBACK_ARM][frames].reshape(-1) == ARM_ID[rec["arm"]]).all()
         assert 0.02 <= rec["magnitude"] <= 0.04 and rec["start_step"] == 0
-        assert_moved_as_word(grip_delta(kin, chunk[:, 0], src["action"], rec["arm"], GRASP), "too_left", rec["magnitude"])
+        assert_moved_as_word(grip_delta(kin, chunk[:, 0], src["action"], rec["arm"], GRASP), "too_left", rec["magnitude"],
+                             REPLANNED_REL)
         # Re-simulating chunk[t][0] reproduces the stored states: it is the action executed at t. The stored
         # environment_state is the perceived (displaced) cube: true position + offset.
         sim = AlohaSim(TASK)
@@ -199,6 +204,32 @@ def test_kinematic_mode_copies_observations_and_is_deterministic(demo, kin, tmp_
         np.testing.assert_array_equal(ca["observation.environment_state"][frames], src["observation.environment_state"])
         assert_moved_as_word(grip_delta(kin, ca[PERTURBED_ACTION][frames][:, 0], src["action"], rec["arm"], GRASP),
                              rec["word"], rec["magnitude"])
+
+
+def test_action_only_fraction_mixes_demo_observations_into_a_resim_dataset(demo, kin, tmp_path):
+    kw = dict(episodes_per_demo=4, good_fraction=0.25, seed=2, directions=["too_left"], magnitude_min=0.03,
+              magnitude_max=0.03, arm="right")
+    plain = records(perturb(cfg_for(demo, tmp_path / "plain", **kw)))
+    root = perturb(cfg_for(demo, tmp_path / "mixed", action_only_fraction=2 / 3, **kw))
+    mixed = records(root)
+    # the same draws; 2 of the 3 perturbed episodes become action-only, the `good` one stays as it was
+    strip = lambda r: {k: v for k, v in r.items() if k != "mode"}  # noqa: E731
+    assert [strip(r) for r in mixed] == [strip(r) for r in plain]
+    assert [r["mode"] for r in plain] == ["resim"] * 4
+    assert sorted(r["mode"] for r in mixed if r["word"] != "good") == ["kinematic", "kinematic", "resim"]
+    assert [r["mode"] for r in mixed if r["word"] == "good"] == ["resim"]
+    _, col = columns(root)
+    _, src = columns_of_demo(demo)
+    for rec in mixed:
+        frames = col["episode_index"] == rec["episode_index"]
+        state = col["observation.state"][frames]
+        if rec["mode"] == "kinematic":  # action-only: the demo's own observations
+            np.testing.assert_array_equal(state, src["observation.state"])
+        if rec["word"] != "good":
+            if rec["mode"] == "resim":  # the offset arm's own observations, off the demo's
+                assert np.abs(state - src["observation.state"]).max() > 0.01
+            assert_moved_as_word(grip_delta(kin, col[PERTURBED_ACTION][frames][:, 0], src["action"], "right", GRASP),
+                                 "too_left", 0.03)
 
 
 @pytest.mark.slow
@@ -247,6 +278,8 @@ def bad_sources(tmp_path_factory):
         (None, {"arm": "middle"}, "--arm"),
         (None, {"good_fraction": 1.5}, "--good_fraction"),
         (None, {"mode": "kinematic", "perceived_env_state": True}, "--perceived_env_state"),
+        (None, {"action_only_fraction": 1.5}, "--action_only_fraction=1.5 must be in"),
+        (None, {"mode": "kinematic", "action_only_fraction": 0.5}, "--action_only_fraction=0.5 mixes"),
     ],
 )
 def test_bad_input_names_the_flag(demo, bad_sources, tmp_path, source, kw, match):

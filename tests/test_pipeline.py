@@ -47,7 +47,7 @@ def test_quick_preset_fills_only_unset_sizes():
     assert cfg.demos.num_episodes == quick.demos and cfg.orpa.steps == quick.orpa_steps
     assert cfg.benchmark.n_episodes == quick.benchmark_episodes
     full = resolve(PipelineConfig())
-    assert full.act.steps == PRESETS[("state", False)].act_steps == 1500 and full.out == Path("outputs/pipeline/state/transfer")
+    assert full.act.steps == PRESETS[("state", False)].act_steps == 1000 and full.out == Path("outputs/pipeline/state/transfer")
     assert resolve(PipelineConfig(tier="vision", quick=True)).out == Path("outputs/pipeline/vision/transfer_quick")
 
 

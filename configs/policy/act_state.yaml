@@ -1,4 +1,5 @@
-# Base ACT, state tier: joint state + object pose, no images. Trains on a 2-core CPU in about 7 minutes.
+# Base ACT, state tier: joint state + object pose, no images. 1000 steps on 100 demos: 398 s on a 2-core CPU,
+# 96% under `none` (docs/results.md).
 # OMP_NUM_THREADS=1 lerobot-train --config_path=configs/policy/act_state.yaml --dataset.repo_id=<id> \
 #   --dataset.root=<dir> --output_dir=<dir>
 # No VAE: on scripted demos its latent collapses to zero anyway, and it is 4 of ACT's layers run on 50
@@ -23,8 +24,8 @@ policy:
     ENV: MIN_MAX
     ACTION: MEAN_STD
 batch_size: 32
-steps: 1500
-save_freq: 1500
+steps: 1000
+save_freq: 1000
 log_freq: 100
 num_workers: 1
 wandb:

@@ -1,9 +1,13 @@
 """The perturbed execution of one corrective episode, computed in a worker process.
 
-resim: re-plan the scripted demo with the end-effector offset (sim.scripted_trajectory + EEPerturbation)
-and re-simulate it from the demo's initial object pose, so states, images and actions are those of the
-failing execution. kinematic: offset the demo's own actions through IK (any ALOHA dataset); observations
-stay the source's. Camera frames go to a .npy file beside the output instead of through the pipe.
+resim: the failing execution, re-simulated from the demo's initial object pose, so states, images and
+actions are its own. An execution error (the default) replays the demo's actions with the arm shifted
+through IK, the same smallest joint change as the aloha_orpa env's action_offset fault
+(AlohaKinematics.shift_joints), so these are the states the base meets under that fault. A perception error
+(`replan`, with --perceived_env_state) re-plans the scripted demo toward the displaced target
+(sim.scripted_trajectory + EEPerturbation), as a policy fooled by its perception would move.
+kinematic: offset the demo's own actions through IK (any ALOHA dataset); observations stay the source's.
+Camera frames go to a .npy file beside the output instead of through the pipe.
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ class Job:
     width: int = 640
     render_quality: str = "fast"
     image_dir: Path | None = None
+    replan: bool = False  # resim: re-plan toward a displaced target instead of shifting the demo's actions
 
 
 @dataclass
@@ -80,9 +85,11 @@ def _resim(job: Job) -> Execution:
     spec = job.spec
     if spec.good:
         actions = job.reference.copy()
-    else:
+    elif job.replan:
         perturbation = EEPerturbation(spec.arm, spec.offset, start_step=spec.start_step)
         actions = scripted_trajectory(job.task, job.object_pose, perturbation)
+    else:
+        actions = _kinematic(job)
     if len(actions) != len(job.reference):
         raise ValueError(
             f"source episode {spec.source_episode} has {len(job.reference)} frames but the re-planned demo has "

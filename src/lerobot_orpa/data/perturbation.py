@@ -36,6 +36,7 @@ class EpisodeSpec:
     start_phase: str
     start_step: int
     seed: int
+    mode: str = "resim"  # how the perturbed execution is computed (lerobot_orpa.data.execution)
 
     @property
     def good(self) -> bool:
@@ -82,11 +83,21 @@ def sample_specs(
     first_step: int,
     good_fraction: float,
     seed: int,
+    mode: str = "resim",
+    action_only_fraction: float = 0.0,
 ) -> list[EpisodeSpec]:
-    """episodes_per_demo corrective episodes per demo; round(good_fraction * n) of them `good`."""
+    """episodes_per_demo corrective episodes per demo; round(good_fraction * n) of them `good`.
+
+    With mode resim, round(action_only_fraction * perturbed) of the perturbed episodes are made the
+    kinematic way (action perturbation only: observations stay the demo's), drawn from their own stream
+    so every other draw is the same as without them.
+    """
     rng = np.random.default_rng(seed)
     n = num_source_episodes * episodes_per_demo
     good = set(rng.permutation(n)[: round(good_fraction * n)].tolist())
+    perturbed = [i for i in range(n) if i not in good]
+    chosen = np.random.default_rng([seed, 1]).permutation(perturbed)[: round(action_only_fraction * len(perturbed))]
+    action_only = set(chosen.tolist()) if mode == "resim" else set()
     specs = []
     for i in range(n):
         word = "good" if i in good else str(rng.choice(directions))
@@ -103,6 +114,7 @@ def sample_specs(
                 start_phase=start_phase,
                 start_step=first_step,
                 seed=int(rng.integers(2**31)),
+                mode="kinematic" if i in action_only else mode,
             )
         )
     return specs

@@ -173,12 +173,15 @@ def draw_episode(config: FailureConfig, task: str, seed: int) -> FailureEpisode:
 class ActionOffset:
     """Executes actions with one arm's grip point offset by a constant world-frame vector (via IK).
 
-    Each step's IK is seeded with the last solution; if a target is out of reach the last joint
-    correction is reused, so the fault stays a smooth miscalibration instead of a jump. The correction
+    Each solve is the smallest joint change from the commanded action itself (AlohaKinematics.shift_joints:
+    a translation leaves the orientation free). Seeding each solve with the last solution let forearm roll
+    and wrist rotate drift apart near the wrist singularity, by up to 2.5 rad (200 demo stds) for a 2.6 cm
+    sideways fault, and the base ACT then saw a state no demo holds. If a target is out of reach the last
+    joint correction is reused, so the fault stays a smooth miscalibration instead of a jump. The correction
     changes slowly with the arm's pose, so it is re-solved only once a commanded joint of that arm has moved
     more than RESOLVE_RAD (translation offsets; ROTATION_RESOLVE_RAD if the offset turns the gripper) since
-    the last solve. Measured on a scripted cube demo: a 2.5-3 cm offset stays within 3.5 mm (IK alone: 3 mm)
-    with 71 solves instead of 400; a 0.3 rad yaw within 6 mm with 174.
+    the last solve. Measured on the scripted cube demo of seed 100000 (right arm, 400 steps): a 2.5 cm `x` or
+    3 cm `y` offset stays within 1.7 mm with 70 solves instead of 400; a 0.3 rad yaw within 3.4 mm with 173.
     """
 
     RESOLVE_RAD = 0.03
@@ -190,7 +193,6 @@ class ActionOffset:
         self.kinematics, self.arm, self.offset = kinematics, arm, np.asarray(offset, dtype=np.float64)
         self._joints = ARM_JOINTS[arm]
         self._resolve = self.ROTATION_RESOLVE_RAD if np.any(self.offset[3:]) else self.RESOLVE_RAD
-        self._previous: np.ndarray | None = None
         self._solved_for: np.ndarray | None = None
         self._delta = np.zeros(14)
 
@@ -204,10 +206,9 @@ class ActionOffset:
             executed = action + self._delta
         else:
             try:
-                executed = self.kinematics.offset_joints(action, self.arm, self.offset, initial=self._previous)
+                executed = self.kinematics.shift_joints(action, self.arm, self.offset)
                 self._delta = executed - action
             except KinematicsError:
                 executed = action + self._delta
             self._solved_for = action
-        self._previous = executed
         return executed

@@ -6,10 +6,13 @@ step (frames of a scripted plan align in time, docs: lerobot_orpa.sim). That dif
 sees as "the gripper is too far left of where it should be"; it holds for every condition: an execution
 offset, a policy fooled by a displaced perception, or an object outside the demos.
 
-When: `lead_steps` steps before the reference closes that arm's gripper (the approach, above the object),
-the operator judges the error; it speaks `delay_steps` later. The word is feedback.token_for_error of
-the error (+ Gaussian noise) with the tolerances below (`good` when within them); in `continuous` mode the
-vector is the error itself, in `discrete` mode it is zeros. The arm is the faulty one.
+When: `lead_steps` steps before the reference closes that arm's gripper, the operator judges the error; it
+speaks `delay_steps` later. The default 40 is where the gripper has ended its approach and hovers before
+going in (cube transfer: right arm at step 91, 10 cm above the cube; left arm at 251, 12 cm back of it).
+At 20 the gripper is halfway down to the cube, and a correction has 20 steps before the fingers reach it.
+The word is feedback.token_for_error of the error (+ Gaussian noise) with the tolerances below (`good`
+when within them); in `continuous` mode the vector is the error itself, in `discrete` mode it is zeros.
+The arm is the faulty one.
 The env's observation holds the last utterance until the next one (a latched channel, as a key pressed at
 deployment): a policy sees the feedback on every following step. With `repeat_every` > 0 the operator
 re-judges every that many steps until the reference grasp and restates the word while the same error
@@ -35,7 +38,7 @@ class OperatorConfig:
     mode: str = "discrete"
     tolerance: float = 0.01
     rotation_tolerance: float = 0.1
-    lead_steps: int = 20
+    lead_steps: int = 40
     delay_steps: int = 0
     noise_std: float = 0.0
     rotation_noise_std: float = 0.0

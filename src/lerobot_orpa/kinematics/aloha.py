@@ -158,17 +158,35 @@ class AlohaKinematics:
 
         The translation is in the world frame; the rotation is about the world axes, through the grip point.
         """
+        offset = self._offset(offset6)
+        pos, quat = self.fk(qpos14, arm)
+        rot = rotation_from_rpy(*offset[3:]) @ mink.SO3(quat)
+        return self.ik(qpos14, arm, pos + offset[:3], rot.wxyz, initial=initial)
+
+    def shift_joints(self, qpos14, arm: str, offset6) -> np.ndarray:
+        """The smallest joint change that moves the grip point by offset6, solved from qpos14 itself.
+
+        A pure translation leaves the orientation free: holding it exactly near the wrist singularity takes
+        forearm roll and wrist rotate turning against each other (0.63 / 0.71 rad for a 2.6 cm sideways shift
+        of the right arm at step 50 of a cube-transfer demo, 51 / 60 demo stds), a joint state no demo shows. Offsets with a
+        rotation are solved in full (offset_joints).
+        """
+        offset = self._offset(offset6)
+        if np.any(offset[3:]):
+            return self.offset_joints(qpos14, arm, offset)
+        return self.ik(qpos14, arm, self.fk(qpos14, arm)[0] + offset[:3])
+
+    @staticmethod
+    def _offset(offset6) -> np.ndarray:
         offset = np.asarray(offset6, dtype=np.float64)
         if offset.shape != (6,) or not np.isfinite(offset).all():
             raise KinematicsError(
                 f"offset {offset.tolist()} must be 6 finite numbers (dx, dy, dz m; droll, dpitch, dyaw rad)"
             )
-        pos, quat = self.fk(qpos14, arm)
-        rot = rotation_from_rpy(*offset[3:]) @ mink.SO3(quat)
-        return self.ik(qpos14, arm, pos + offset[:3], rot.wxyz, initial=initial)
+        return offset
 
     def offset_trajectory(self, actions, arm: str, offset6, start: int = 0) -> np.ndarray:
-        """(T, 14) actions with offset_joints applied from frame `start` on.
+        """(T, 14) actions with shift_joints applied from frame `start` on.
 
         Each frame is solved from its own reference joints, not from the previous solution: near the wrist
         singularity a chained seed carries small roll/rotate drifts from frame to frame until they stick at
@@ -179,5 +197,5 @@ class AlohaKinematics:
             raise KinematicsError(f"actions have shape {actions.shape}; give (T, 14) gym-aloha actions")
         out = actions.copy()
         for t in range(max(start, 0), len(actions)):
-            out[t] = self.offset_joints(actions[t], arm, offset6)
+            out[t] = self.shift_joints(actions[t], arm, offset6)
         return out

@@ -49,6 +49,10 @@ class PerturbConfig:
     seed: int = 0
     num_workers: int = 0  # processes that compute episodes; 0 = in the main process
     mode: str = "resim"  # resim (action + observation) | kinematic (action only, any ALOHA dataset)
+    # resim: this share of the perturbed episodes is made kinematic instead. Their observations are the
+    # demo's, i.e. the arm as it is once a correction has brought it back, with the same residual target:
+    # without them the residual has only seen the arm off-target and fades as the arm recovers.
+    action_only_fraction: float = 0.0
     chunk_size: int = 100  # length of observation.perturbed_action
     perceived_env_state: bool = False  # resim: write the displaced target as observation.environment_state
     images: bool = True  # keep the source's cameras (resim re-renders them; kinematic copies them)
@@ -91,6 +95,13 @@ def validate(cfg: PerturbConfig) -> None:
         raise ValueError(f"--num_workers={cfg.num_workers} must be >= 0")
     if cfg.chunk_size < 1:
         raise ValueError(f"--chunk_size={cfg.chunk_size} must be >= 1")
+    if not 0.0 <= cfg.action_only_fraction <= 1.0:
+        raise ValueError(f"--action_only_fraction={cfg.action_only_fraction} must be in [0, 1]")
+    if cfg.action_only_fraction > 0 and cfg.mode != "resim":
+        raise ValueError(
+            f"--action_only_fraction={cfg.action_only_fraction} mixes kinematic episodes into a resim dataset; "
+            "with --mode=kinematic every episode is action-only already, so leave it at 0"
+        )
     if cfg.perceived_env_state and cfg.mode != "resim":
         raise ValueError("--perceived_env_state=true needs --mode=resim (kinematic mode copies observations)")
     if cfg.render_quality not in RENDER_QUALITIES:
@@ -129,13 +140,19 @@ def perturb(cfg: PerturbConfig) -> Path:
     first = start_step(task, cfg.start_phase)
     specs = sample_specs(
         source.num_episodes, cfg.episodes_per_demo, cfg.directions, cfg.magnitude_min, cfg.magnitude_max,
-        cfg.arm, cfg.start_phase, first, cfg.good_fraction, cfg.seed,
+        cfg.arm, cfg.start_phase, first, cfg.good_fraction, cfg.seed, cfg.mode, cfg.action_only_fraction,
     )
     cameras = source.camera_keys if cfg.images else []
     sizes = {camera_size(source, key) for key in cameras}
     if len(sizes) > 1:
         raise ValueError(f"the source's cameras have different sizes {sizes}; pass --images=false")
     height, width = sizes.pop() if sizes else (480, 640)
+    if any(s.mode == "kinematic" for s in specs) and cfg.mode == "resim" and source.episode(0).env_state is None:
+        raise ValueError(
+            "--action_only_fraction>0 copies the demo's observation.environment_state into the action-only "
+            "episodes, and this source has none; record the demos with lerobot-orpa-sim-record or pass "
+            "--action_only_fraction=0"
+        )
     env_dim = None
     if cfg.mode == "resim":
         env_dim = len(source.episode(0).object_pose)
@@ -151,10 +168,11 @@ def perturb(cfg: PerturbConfig) -> Path:
         )
         jobs = (
             Job(
-                spec=spec, mode=cfg.mode, task=task, reference=source.episode(spec.source_episode).action,
+                spec=spec, mode=spec.mode, task=task, reference=source.episode(spec.source_episode).action,
                 object_pose=source.episode(spec.source_episode).object_pose,
-                cameras=tuple(k.removeprefix(IMAGE_PREFIX) for k in cameras) if cfg.mode == "resim" else (),
+                cameras=tuple(k.removeprefix(IMAGE_PREFIX) for k in cameras) if spec.mode == "resim" else (),
                 height=height, width=width, render_quality=cfg.render_quality, image_dir=scratch,
+                replan=cfg.perceived_env_state,
             )
             for spec in specs
         )
@@ -164,7 +182,7 @@ def perturb(cfg: PerturbConfig) -> Path:
             write_episode(dataset, source, episode, spec, execution, cfg.chunk_size, cameras, task,
                           cfg.perceived_env_state)
             records.append({
-                **spec.record(), "mode": cfg.mode, "task": task, "perceived_env_state": cfg.perceived_env_state,
+                **spec.record(), "task": task, "perceived_env_state": cfg.perceived_env_state,
                 "source_repo_id": cfg.source.repo_id, "source_episode_index": episode.index,
                 "source_seed": episode.record.get("seed"),
                 "object_pose": None if episode.object_pose is None else episode.object_pose.tolist(),

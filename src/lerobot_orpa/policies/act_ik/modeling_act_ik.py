@@ -73,7 +73,7 @@ class ActIkPolicy(PreTrainedPolicy):
 
     def reset(self):
         self.base.reset()
-        self._last: dict[tuple[int, str], np.ndarray] = {}  # (sample, arm) -> last IK solution
+        self._last: dict[tuple[int, str], np.ndarray] = {}  # (sample, arm) -> last joint change
 
     def forward(self, batch):
         raise NotImplementedError("act_ik has nothing to train: make a checkpoint with make_checkpoint")
@@ -85,14 +85,15 @@ class ActIkPolicy(PreTrainedPolicy):
         return self._token_offsets.get(token)
 
     def _joint_delta(self, i: int, q: np.ndarray, arm: str, offset: np.ndarray) -> np.ndarray:
-        """Joint change moving that arm's grip point by offset at q; the last solution if IK cannot."""
+        """The smallest joint change moving that arm's grip point by offset at q (AlohaKinematics.shift_joints,
+        solved from q itself); the last change if IK cannot."""
         try:
-            solved = self.kinematics.offset_joints(q, arm, offset, initial=self._last.get((i, arm)))
+            delta = self.kinematics.shift_joints(q, arm, offset) - q
         except KinematicsError:
             previous = self._last.get((i, arm))
-            return np.zeros_like(q) if previous is None else previous - q
-        self._last[i, arm] = solved
-        return solved - q
+            return np.zeros_like(q) if previous is None else previous
+        self._last[i, arm] = delta
+        return delta
 
     def correct(self, actions: Tensor, batch: dict[str, Tensor]) -> Tensor:
         """(B, A) normalized actions + the batch's feedback -> corrected; the same tensor if none applies."""

@@ -1,0 +1,74 @@
+"""Where the faulty arm's grip point is, against the reference demo, along aloha_orpa episodes.
+
+    MUJOCO_GL=egl .venv/bin/python examples/trace_grip_error.py --policy <checkpoint> \
+        --condition action_offset --seeds 100006,100009 [--lead_steps 40] [--mode continuous]
+
+One line per seed: the fault (arm, word, size), the step the operator judged, what it said, the episode's
+max reward; then the grip error (actual - reference, cm, world frame) every 20 steps up to the reference
+grasp. It shows what a success rate hides: whether the policy holds a fault at its size, amplifies it after
+its next chunk, or is brought back by the feedback. Episodes run one at a time through the same processors
+lerobot-eval uses.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import torch
+from lerobot.configs.policies import PreTrainedConfig
+from lerobot.envs.utils import preprocess_observation
+from lerobot.policies.factory import get_policy_class, make_pre_post_processors
+
+import lerobot_orpa  # noqa: F401  (registers act_orpa, act_ik, aloha_orpa)
+from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
+from lerobot_orpa.envs.failure import FailureConfig
+from lerobot_orpa.envs.operator import OperatorConfig
+
+
+def _batched(obs: dict) -> dict:
+    return {k: _batched(v) if isinstance(v, dict) else np.expand_dims(v, 0) for k, v in obs.items()}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--policy", required=True, help="a saved act / act_orpa / act_ik folder")
+    parser.add_argument("--condition", default="action_offset")
+    parser.add_argument("--seeds", default="100000,100001,100002")
+    parser.add_argument("--lead_steps", type=int, default=OperatorConfig.lead_steps)
+    parser.add_argument("--mode", default="discrete", choices=["discrete", "continuous"])
+    parser.add_argument("--every", type=int, default=20)
+    args = parser.parse_args()
+
+    cfg = PreTrainedConfig.from_pretrained(args.policy)
+    cfg.pretrained_path, cfg.device = args.policy, "cpu"
+    policy = get_policy_class(cfg.type).from_pretrained(args.policy, config=cfg).eval()
+    pre, post = make_pre_post_processors(cfg, pretrained_path=args.policy)
+    env = AlohaOrpaGymEnv(failure=FailureConfig(condition=args.condition),
+                          operator=OperatorConfig(mode=args.mode, lead_steps=args.lead_steps), render_mode=None)
+    for seed in (int(s) for s in args.seeds.split(",")):
+        obs, _ = env.reset(seed=seed)
+        policy.reset()
+        ep = env.episode
+        reference, grasp = env._reference(ep)
+        trace, max_reward = {}, 0.0
+        for t in range(1, 401):
+            batch = preprocess_observation(_batched(obs))
+            batch["task"] = [env.task_description]
+            with torch.inference_mode():
+                action = post(policy.select_action(pre(batch)))
+            obs, reward, done, _, _ = env.step(action[0].numpy())
+            max_reward = max(max_reward, reward)
+            if t % args.every == 0 and t < len(reference):
+                trace[t] = (env._sim.gripper_pose(ep.arm)[0] - reference[t][:3]) * 100
+            if done:
+                break
+        said = env.operator.feedback
+        print(f"seed {seed}: {ep.arm} arm {ep.direction} {ep.magnitude * 100:.1f} cm; judged at step "
+              f"{env.operator.judge_step}, said {said.token} {np.round(said.vector[:3] * 100, 1).tolist()} cm; "
+              f"max reward {max_reward:.0f}")
+        print("   " + "  ".join(f"{t}: {np.round(e, 1).tolist()}" for t, e in trace.items()))
+
+
+if __name__ == "__main__":
+    main()
