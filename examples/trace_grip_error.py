@@ -50,7 +50,6 @@ def main() -> None:
         obs, _ = env.reset(seed=seed)
         policy.reset()
         ep = env.episode
-        reference, grasp = env._reference(ep)
         trace, max_reward = {}, 0.0
         for t in range(1, 401):
             batch = preprocess_observation(_batched(obs))
@@ -59,8 +58,9 @@ def main() -> None:
                 action = post(policy.select_action(pre(batch)))
             obs, reward, done, _, _ = env.step(action[0].numpy())
             max_reward = max(max_reward, reward)
-            if t % args.every == 0 and t < len(reference):
-                trace[t] = (env._sim.gripper_pose(ep.arm)[0] - reference[t][:3]) * 100
+            error = env.grip_error()  # None under `none`
+            if t % args.every == 0 and error is not None and t <= env.operator.judge_step + args.lead_steps:
+                trace[t] = error[:3] * 100
             if done:
                 break
         said = env.operator.feedback

@@ -63,6 +63,29 @@ def test_a_word_moves_the_gripper_the_opposite_way_by_offset_size(checkpoints, d
     assert joints[6] == pytest.approx(demo_action[6], abs=1e-6)  # and the gripper
 
 
+def test_a_held_word_is_re_solved_only_as_the_arm_moves_and_stays_on_size(checkpoints):
+    """act_ik shares the fault's StreamShift: along a demo, far fewer IK solves than steps, each step on size."""
+    task = "AlohaTransferCube-v0"
+    actions = scripted_trajectory(task, sample_object_pose(task, np.random.default_rng(1)))[:200]
+    policy = load(checkpoints["discrete"])
+    solves, solve = 0, policy.kinematics.shift_joints
+
+    def counted(*args, **kw):
+        nonlocal solves
+        solves += 1
+        return solve(*args, **kw)
+
+    policy.kinematics.shift_joints = counted
+    for a in actions:
+        joints, _ = corrected_joints(policy, a, **{FEEDBACK_TOKEN: TOKEN_ID["too_far"], FEEDBACK_ARM: 2})
+        moved = KIN.fk(joints, "right")[0] - KIN.fk(a, "right")[0]
+        np.testing.assert_allclose(moved, -DIRECTIONS["too_far"][:3] * 0.02, atol=0.005)  # 3 mm IK + re-use
+    assert 0 < solves < len(actions) // 2, solves
+    joints, _ = corrected_joints(policy, actions[-1], **{FEEDBACK_TOKEN: TOKEN_ID["too_close"], FEEDBACK_ARM: 2})
+    moved = KIN.fk(joints, "right")[0] - KIN.fk(actions[-1], "right")[0]  # a new word is solved at once
+    np.testing.assert_allclose(moved, -DIRECTIONS["too_close"][:3] * 0.02, atol=0.004)
+
+
 def test_rotation_word_turns_the_gripper_back(checkpoints, demo_action):
     policy = load(checkpoints["discrete"])
     joints, _ = corrected_joints(policy, demo_action, **{FEEDBACK_TOKEN: TOKEN_ID["too_cw"], FEEDBACK_ARM: 2})

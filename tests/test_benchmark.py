@@ -278,13 +278,14 @@ def test_operator_names_the_largest_error_it_has_a_word_for():
 
 
 def test_action_offset_reusing_its_correction_stays_within_the_ik_tolerance():
-    from lerobot_orpa.envs.failure import IK_TOLERANCES, ActionOffset
+    from lerobot_orpa.envs.failure import ActionOffset
     from lerobot_orpa.kinematics import AlohaKinematics
+    from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES
     from lerobot_orpa.sim import sample_object_pose, scripted_trajectory
 
     task = "AlohaTransferCube-v0"
     actions = scripted_trajectory(task, sample_object_pose(task, np.random.default_rng(100_000)))[:200]
-    kin = AlohaKinematics(*IK_TOLERANCES)
+    kin = AlohaKinematics(*SHIFT_TOLERANCES)
     offset = np.array([0.025, 0.0, 0.0, 0.0, 0.0, 0.0])
     fault = ActionOffset(kin, "right", offset)
     solves = 0

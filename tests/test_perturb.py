@@ -128,8 +128,8 @@ def test_word_moves_gripper_that_way_at_grasp(demo, kin, mode, replan, arm, word
     pose = sample_object_pose(TASK, np.random.default_rng(0))
     reference = LeRobotDataset("test/demo", root=demo).hf_dataset.with_format("numpy")["action"]
     reference = np.asarray(reference, dtype=np.float64)
-    spec = EpisodeSpec(0, 0, word, MAG, arm, "start", 0, seed=0)
-    execution = run(Job(spec, mode, TASK, reference, pose, replan=replan))
+    spec = EpisodeSpec(0, 0, word, MAG, arm, "start", 0, seed=0, mode=mode)
+    execution = run(Job(spec, TASK, reference, pose, replan=replan))
     rel = REPLANNED_REL if replan else 0.05
     assert_moved_as_word(grip_delta(kin, execution.perturbed, reference, arm, GRASP), word, MAG, rel)
     other = "right" if arm == "left" else "left"

@@ -24,8 +24,7 @@ from lerobot_orpa.sim import AlohaSim, EEPerturbation, scripted_trajectory
 
 @dataclass
 class Job:
-    spec: EpisodeSpec
-    mode: str
+    spec: EpisodeSpec  # its mode says how the execution is computed
     task: str | None
     reference: np.ndarray  # (T, 14) the demo's actions
     object_pose: np.ndarray | None
@@ -64,7 +63,7 @@ def _sim(job: Job) -> AlohaSim:
 def run(job: Job) -> Execution:
     spec = job.spec
     try:
-        if job.mode == "kinematic":
+        if spec.mode == "kinematic":
             return Execution(_kinematic(job))
         return _resim(job)
     except KinematicsError as e:

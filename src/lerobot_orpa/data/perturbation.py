@@ -97,7 +97,7 @@ def sample_specs(
     good = set(rng.permutation(n)[: round(good_fraction * n)].tolist())
     perturbed = [i for i in range(n) if i not in good]
     chosen = np.random.default_rng([seed, 1]).permutation(perturbed)[: round(action_only_fraction * len(perturbed))]
-    action_only = set(chosen.tolist()) if mode == "resim" else set()
+    action_only = set(chosen.tolist())
     specs = []
     for i in range(n):
         word = "good" if i in good else str(rng.choice(directions))

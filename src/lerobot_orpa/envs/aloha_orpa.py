@@ -22,7 +22,6 @@ from gymnasium import spaces
 
 from lerobot_orpa.envs.configuration_aloha_orpa import OBS_TYPES
 from lerobot_orpa.envs.failure import (
-    IK_TOLERANCES,
     ActionOffset,
     FailureConfig,
     displace_object,
@@ -145,8 +144,9 @@ class AlohaOrpaGymEnv(gym.Env):
         if ep.condition == "action_offset":
             if self._kinematics is None:
                 from lerobot_orpa.kinematics import AlohaKinematics
+                from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES
 
-                self._kinematics = AlohaKinematics(*IK_TOLERANCES)
+                self._kinematics = AlohaKinematics(*SHIFT_TOLERANCES)
             self._execute = ActionOffset(self._kinematics, ep.arm, ep.offset)
         reference, grasp = self._reference(ep) if ep.condition != "none" else (None, 0)
         self.operator.reset(ep.arm, reference, grasp, np.random.default_rng([self.failure.seed, episode_seed, 1]))
@@ -161,6 +161,10 @@ class AlohaOrpaGymEnv(gym.Env):
         reward = self._sim.reward()
         success = reward == 4
         return self._observation(), float(reward), success, False, self._info(success)
+
+    def grip_error(self) -> np.ndarray | None:
+        """What the operator sees now: the faulty arm's pose error against the reference (operator.error)."""
+        return self.operator.error(self._t, *self._sim.gripper_pose(self.episode.arm))
 
     def _observation(self) -> dict:
         frame = self.operator.feedback.as_frame()

@@ -22,9 +22,6 @@ CONDITIONS = ("none", "action_offset", "perception_offset", "object_shift")
 FAILURE_ARMS = ("left", "right", "any")
 # An object on the table can be shifted sideways or turned about z, not lifted or tilted.
 OBJECT_SHIFT_DIRECTIONS = ("too_left", "too_right", "too_far", "too_close", "too_cw", "too_ccw")
-# (position m, rotation rad, iterations) for the fault's IK: the right arm's solves stall 2-3 mm short of
-# the default 0.1 mm on many demo poses, which would cost 40 ms a step; 3 mm on a 2-3 cm fault is enough.
-IK_TOLERANCES = (3e-3, 3e-2, 40)
 TRANSFER_CUBE, INSERTION = "AlohaTransferCube-v0", "AlohaInsertion-v0"
 
 
@@ -173,42 +170,18 @@ def draw_episode(config: FailureConfig, task: str, seed: int) -> FailureEpisode:
 class ActionOffset:
     """Executes actions with one arm's grip point offset by a constant world-frame vector (via IK).
 
-    Each solve is the smallest joint change from the commanded action itself (AlohaKinematics.shift_joints:
-    a translation leaves the orientation free). Seeding each solve with the last solution let forearm roll
-    and wrist rotate drift apart near the wrist singularity, by up to 2.5 rad (200 demo stds) for a 2.6 cm
-    sideways fault, and the base ACT then saw a state no demo holds. If a target is out of reach the last
-    joint correction is reused, so the fault stays a smooth miscalibration instead of a jump. The correction
-    changes slowly with the arm's pose, so it is re-solved only once a commanded joint of that arm has moved
-    more than RESOLVE_RAD (translation offsets; ROTATION_RESOLVE_RAD if the offset turns the gripper) since
-    the last solve. Measured on the scripted cube demo of seed 100000 (right arm, 400 steps): a 2.5 cm `x` or
-    3 cm `y` offset stays within 1.7 mm with 70 solves instead of 400; a 0.3 rad yaw within 3.4 mm with 173.
+    The joint change is kinematics.StreamShift's: the smallest one from each commanded action (a translation
+    leaves the orientation free), re-solved only when the arm has moved. Seeding each solve with the last
+    solution let forearm roll and wrist rotate drift apart by up to 2.5 rad (200 demo stds) for a 2.6 cm
+    sideways fault, and the base ACT then saw a state no demo holds.
     """
 
-    RESOLVE_RAD = 0.03
-    ROTATION_RESOLVE_RAD = 0.01
-
     def __init__(self, kinematics, arm: str, offset: np.ndarray):
-        from lerobot_orpa.kinematics.layout import ARM_JOINTS
+        from lerobot_orpa.kinematics.shift import StreamShift
 
-        self.kinematics, self.arm, self.offset = kinematics, arm, np.asarray(offset, dtype=np.float64)
-        self._joints = ARM_JOINTS[arm]
-        self._resolve = self.ROTATION_RESOLVE_RAD if np.any(self.offset[3:]) else self.RESOLVE_RAD
-        self._solved_for: np.ndarray | None = None
-        self._delta = np.zeros(14)
+        self.arm, self.offset = arm, np.asarray(offset, dtype=np.float64)
+        self._shift = StreamShift(kinematics, arm, self.offset)
 
     def __call__(self, action: np.ndarray) -> np.ndarray:
-        from lerobot_orpa.kinematics import KinematicsError
-
         action = np.asarray(action, dtype=np.float64)
-        if self._solved_for is not None and (
-            np.abs(action[self._joints] - self._solved_for[self._joints]).max() < self._resolve
-        ):
-            executed = action + self._delta
-        else:
-            try:
-                executed = self.kinematics.shift_joints(action, self.arm, self.offset)
-                self._delta = executed - action
-            except KinematicsError:
-                executed = action + self._delta
-            self._solved_for = action
-        return executed
+        return action + self._shift.delta(action)

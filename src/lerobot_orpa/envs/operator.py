@@ -88,9 +88,16 @@ class SimulatedOperator:
         self._pending: tuple[int, Feedback] | None = None
         self._next_check: int | None = None
 
-    def _judge(self, t: int, pos, quat) -> tuple[str, np.ndarray]:
+    def error(self, t: int, pos, quat) -> np.ndarray | None:
+        """The faulty arm's true pose error against the reference at step t (the reference's grasp pose after
+        it); None when the operator is silent (condition `none`)."""
+        if self._silent:
+            return None
         ref = self._reference[min(t, len(self._reference) - 1)]
-        error = pose_error(pos, quat, ref[:3], ref[3:])
+        return pose_error(pos, quat, ref[:3], ref[3:])
+
+    def _judge(self, t: int, pos, quat) -> tuple[str, np.ndarray]:
+        error = self.error(t, pos, quat)
         c = self.config
         error += np.concatenate(
             [self._rng.normal(0, c.noise_std, 3) if c.noise_std else np.zeros(3),

@@ -168,7 +168,7 @@ def perturb(cfg: PerturbConfig) -> Path:
         )
         jobs = (
             Job(
-                spec=spec, mode=spec.mode, task=task, reference=source.episode(spec.source_episode).action,
+                spec=spec, task=task, reference=source.episode(spec.source_episode).action,
                 object_pose=source.episode(spec.source_episode).object_pose,
                 cameras=tuple(k.removeprefix(IMAGE_PREFIX) for k in cameras) if spec.mode == "resim" else (),
                 height=height, width=width, render_quality=cfg.render_quality, image_dir=scratch,

@@ -3,6 +3,7 @@
 Each step: ACT's next action (its own chunk queue, untouched) -> the feedback's end-effector offset
 (opposite of the word's direction times offset_size/rotation_size, or minus the continuous vector) ->
 the joint offset that moves the arm's grip point by it, solved by IK at that very action -> added.
+The joint offset is kinematics.StreamShift's (re-solved once the arm has moved, as the env's fault is).
 The feedback reaches the action of the step it is observed in, so a word changes the next executed
 action. Without feedback (token none), or with `good`, the action is ACT's own tensor, bit-identical.
 """
@@ -17,15 +18,12 @@ from lerobot.utils.constants import ACTION
 from torch import Tensor
 
 from lerobot_orpa.feedback import ARMS, DIRECTIONS, VOCAB
-from lerobot_orpa.kinematics import AlohaKinematics, KinematicsError
+from lerobot_orpa.kinematics import AlohaKinematics
+from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES, StreamShift
 from lerobot_orpa.policies.act_ik.configuration_act_ik import ActIkConfig
 from lerobot_orpa.policies.act_ik.processor_act_ik import make_act_ik_pre_post_processors  # noqa: F401  (registers its steps)
 from lerobot_orpa.policies.act_orpa.modeling_act_orpa import read_feedback
 from lerobot_orpa.policies.frozen_base import FrozenACT, build_act
-
-# Same IK accuracy as the env's fault (lerobot_orpa.envs.failure.IK_TOLERANCES): 3 mm, ~1 ms a solve.
-IK_TOLERANCES = (3e-3, 3e-2, 40)
-
 
 def action_affine(config, stats) -> tuple[Tensor, Tensor]:
     """(offset, scale) with joint action = offset + scale * normalized action, for the base's mapping."""
@@ -56,7 +54,7 @@ class ActIkPolicy(PreTrainedPolicy):
             offset, scale = action_affine(frozen.config, frozen.stats)
         self.register_buffer("action_offset", offset.float())
         self.register_buffer("action_scale", scale.float())
-        self.kinematics = AlohaKinematics(*IK_TOLERANCES)
+        self.kinematics = AlohaKinematics(*SHIFT_TOLERANCES)  # the env fault's accuracy: 3 mm
         step = [config.offset_size] * 3 + [config.rotation_size] * 3
         # End-effector correction per token: the opposite of the word's direction; none/good move nothing.
         self._token_offsets = {VOCAB.index(w): -d.astype(np.float64) * step for w, d in DIRECTIONS.items()}
@@ -73,7 +71,7 @@ class ActIkPolicy(PreTrainedPolicy):
 
     def reset(self):
         self.base.reset()
-        self._last: dict[tuple[int, str], np.ndarray] = {}  # (sample, arm) -> last joint change
+        self._shifts: dict[tuple[int, str], StreamShift] = {}  # (sample, arm) -> its current offset's shift
 
     def forward(self, batch):
         raise NotImplementedError("act_ik has nothing to train: make a checkpoint with make_checkpoint")
@@ -85,15 +83,11 @@ class ActIkPolicy(PreTrainedPolicy):
         return self._token_offsets.get(token)
 
     def _joint_delta(self, i: int, q: np.ndarray, arm: str, offset: np.ndarray) -> np.ndarray:
-        """The smallest joint change moving that arm's grip point by offset at q (AlohaKinematics.shift_joints,
-        solved from q itself); the last change if IK cannot."""
-        try:
-            delta = self.kinematics.shift_joints(q, arm, offset) - q
-        except KinematicsError:
-            previous = self._last.get((i, arm))
-            return np.zeros_like(q) if previous is None else previous
-        self._last[i, arm] = delta
-        return delta
+        """The joint change moving that arm's grip point by offset at q; a new offset starts a new stream."""
+        shift = self._shifts.get((i, arm))
+        if shift is None or not np.array_equal(shift.offset, offset):
+            shift = self._shifts[i, arm] = StreamShift(self.kinematics, arm, offset)
+        return shift.delta(q)
 
     def correct(self, actions: Tensor, batch: dict[str, Tensor]) -> Tensor:
         """(B, A) normalized actions + the batch's feedback -> corrected; the same tensor if none applies."""

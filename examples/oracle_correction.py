@@ -1,0 +1,82 @@
+"""The most a correction that only undoes the fault can reach: an oracle that knows the fault exactly.
+
+    MUJOCO_GL=egl .venv/bin/python examples/oracle_correction.py --policy <ACT checkpoint> \
+        [--episodes 50] [--earlier 0] [--scale 1.0] [--n_action_steps 50]
+
+Under `action_offset`, from `--earlier` steps before the simulated operator's moment, every action of the
+policy is shifted by `-scale` times the true fault through the same IK as the fault (envs.ActionOffset), so
+the arm executes the policy's own action plus (1 - scale) times the fault. `scale` 1 is a perfect
+cancellation: what act_ik and a residual that learned "undo the word" approach at best. What is left is the
+base's own response to the states the fault led it to before the moment (ACT copies a displaced arm into its
+next chunks). `--earlier` large (e.g. 1000) removes the fault from the first step. Seeds 100000 upward, the
+benchmark's; one line per episode (arm, word, size, success), then the counts per arm.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import Counter
+
+import numpy as np
+import torch
+from lerobot.configs.policies import PreTrainedConfig
+from lerobot.envs.utils import preprocess_observation
+from lerobot.policies.factory import get_policy_class, make_pre_post_processors
+
+import lerobot_orpa  # noqa: F401  (registers act_orpa, act_ik, aloha_orpa)
+from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
+from lerobot_orpa.envs.failure import ActionOffset, FailureConfig
+from lerobot_orpa.envs.operator import OperatorConfig
+from lerobot_orpa.kinematics import AlohaKinematics
+from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES
+
+
+def _batched(obs: dict) -> dict:
+    return {k: _batched(v) if isinstance(v, dict) else np.expand_dims(v, 0) for k, v in obs.items()}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--policy", required=True, help="a saved act folder")
+    parser.add_argument("--episodes", type=int, default=50)
+    parser.add_argument("--seed", type=int, default=100_000)
+    parser.add_argument("--earlier", type=int, default=0, help="steps before the operator's moment")
+    parser.add_argument("--scale", type=float, default=1.0, help="correction / fault")
+    parser.add_argument("--lead_steps", type=int, default=OperatorConfig.lead_steps)
+    parser.add_argument("--n_action_steps", type=int, default=None, help="the policy's, unless given")
+    args = parser.parse_args()
+
+    cfg = PreTrainedConfig.from_pretrained(args.policy)
+    cfg.pretrained_path, cfg.device = args.policy, "cpu"
+    if args.n_action_steps is not None:
+        cfg.n_action_steps = args.n_action_steps
+    policy = get_policy_class(cfg.type).from_pretrained(args.policy, config=cfg).eval()
+    pre, post = make_pre_post_processors(cfg, pretrained_path=args.policy)
+    env = AlohaOrpaGymEnv(failure=FailureConfig(condition="action_offset"),
+                          operator=OperatorConfig(lead_steps=args.lead_steps), render_mode=None)
+    kinematics = AlohaKinematics(*SHIFT_TOLERANCES)
+    counts = Counter()
+    for seed in range(args.seed, args.seed + args.episodes):
+        obs, _ = env.reset(seed=seed)
+        policy.reset()
+        ep = env.episode
+        start = max(0, env.operator.judge_step - args.earlier)
+        correct = ActionOffset(kinematics, ep.arm, -args.scale * ep.offset)
+        success = False
+        for t in range(400):
+            batch = preprocess_observation(_batched(obs))
+            batch["task"] = [env.task_description]
+            with torch.inference_mode():
+                action = post(policy.select_action(pre(batch)))[0].numpy()
+            obs, _, success, _, _ = env.step(correct(action) if t >= start else action)
+            if success:
+                break
+        counts[ep.arm, success] += 1
+        print(seed, ep.arm, ep.direction, f"{ep.magnitude * 100:.1f} cm", "success" if success else "failure")
+    total = sum(n for (_, s), n in counts.items() if s)
+    print(f"earlier={args.earlier} scale={args.scale}: {total}/{args.episodes}; "
+          + ", ".join(f"{arm} {counts[arm, True]}/{counts[arm, True] + counts[arm, False]}" for arm in ("left", "right")))
+
+
+if __name__ == "__main__":
+    main()
