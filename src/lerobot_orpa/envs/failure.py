@@ -179,8 +179,7 @@ class ActionOffset:
     def __init__(self, kinematics, arm: str, offset: np.ndarray):
         from lerobot_orpa.kinematics.shift import StreamShift
 
-        self.arm, self.offset = arm, np.asarray(offset, dtype=np.float64)
-        self._shift = StreamShift(kinematics, arm, self.offset)
+        self._shift = StreamShift(kinematics, arm, offset)
 
     def __call__(self, action: np.ndarray) -> np.ndarray:
         action = np.asarray(action, dtype=np.float64)

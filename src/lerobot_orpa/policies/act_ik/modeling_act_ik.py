@@ -25,6 +25,7 @@ from lerobot_orpa.policies.act_ik.processor_act_ik import make_act_ik_pre_post_p
 from lerobot_orpa.policies.act_orpa.modeling_act_orpa import read_feedback
 from lerobot_orpa.policies.frozen_base import FrozenACT, build_act
 
+
 def action_affine(config, stats) -> tuple[Tensor, Tensor]:
     """(offset, scale) with joint action = offset + scale * normalized action, for the base's mapping."""
     mode = config.normalization_mapping.get(FeatureType.ACTION.value, NormalizationMode.IDENTITY)
