@@ -1,15 +1,18 @@
 """The most a correction that only undoes the fault can reach: an oracle that knows the fault exactly.
 
     MUJOCO_GL=egl .venv/bin/python examples/oracle_correction.py --policy <ACT checkpoint> \
-        [--episodes 50] [--earlier 0] [--scale 1.0] [--n_action_steps 50]
+        [--episodes 50] [--earlier 0] [--scale 1.0] [--n_action_steps 50] [--sight_steps 25] [--takeover]
 
 Under `action_offset`, from `--earlier` steps before the simulated operator's moment, every action of the
 policy is shifted by `-scale` times the true fault through the same IK as the fault (envs.ActionOffset), so
 the arm executes the policy's own action plus (1 - scale) times the fault. `scale` 1 is a perfect
 cancellation: what act_ik and a residual that learned "undo the word" approach at best. What is left is the
 base's own response to the states the fault led it to before the moment (ACT copies a displaced arm into its
-next chunks). `--earlier` large (e.g. 1000) removes the fault from the first step. Seeds 100000 upward, the
-benchmark's; one line per episode (arm, word, size, success), then the counts per arm.
+next chunks). `--earlier` large (e.g. 1000) removes the fault from the first step; `--sight_steps 0` puts the
+moment at the grasp (see envs.operator). `--takeover` makes the faulty arm replay the scripted demo of the
+episode's object pose from the moment instead (the fault cancelled too): what a residual that brings the arm
+back onto the demo could reach. Seeds 100000 upward, the benchmark's; one line per episode (arm, word, size,
+success), then the counts per arm.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from lerobot_orpa.envs.failure import ActionOffset, FailureConfig
 from lerobot_orpa.envs.operator import OperatorConfig
 from lerobot_orpa.kinematics import AlohaKinematics
 from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES
+from lerobot_orpa.sim.scripted import scripted_trajectory
 
 
 def _batched(obs: dict) -> dict:
@@ -43,7 +47,10 @@ def main() -> None:
     parser.add_argument("--earlier", type=int, default=0, help="steps before the operator's moment")
     parser.add_argument("--scale", type=float, default=1.0, help="correction / fault")
     parser.add_argument("--lead_steps", type=int, default=OperatorConfig.lead_steps)
+    parser.add_argument("--sight_steps", type=int, default=OperatorConfig.sight_steps)
     parser.add_argument("--n_action_steps", type=int, default=None, help="the policy's, unless given")
+    parser.add_argument("--takeover", action="store_true",
+                        help="the faulty arm replays the scripted demo (fault cancelled) instead of the policy")
     args = parser.parse_args()
 
     cfg = PreTrainedConfig.from_pretrained(args.policy)
@@ -52,22 +59,27 @@ def main() -> None:
         cfg.n_action_steps = args.n_action_steps
     policy = get_policy_class(cfg.type).from_pretrained(args.policy, config=cfg).eval()
     pre, post = make_pre_post_processors(cfg, pretrained_path=args.policy)
-    env = AlohaOrpaGymEnv(failure=FailureConfig(condition="action_offset"),
-                          operator=OperatorConfig(lead_steps=args.lead_steps), render_mode=None)
+    operator = OperatorConfig(lead_steps=args.lead_steps, sight_steps=args.sight_steps)
+    env = AlohaOrpaGymEnv(failure=FailureConfig(condition="action_offset"), operator=operator, render_mode=None)
     kinematics = AlohaKinematics(*SHIFT_TOLERANCES)
     counts = Counter()
     for seed in range(args.seed, args.seed + args.episodes):
         obs, _ = env.reset(seed=seed)
         policy.reset()
         ep = env.episode
-        start = max(0, env.operator.judge_step - args.earlier)
         correct = ActionOffset(kinematics, ep.arm, -args.scale * ep.offset)
+        demo = scripted_trajectory(env.task, ep.object_pose) if args.takeover else None
+        arm = slice(0, 7) if ep.arm == "left" else slice(7, 14)  # its joints and gripper
         success = False
         for t in range(400):
             batch = preprocess_observation(_batched(obs))
             batch["task"] = [env.task_description]
             with torch.inference_mode():
                 action = post(policy.select_action(pre(batch)))[0].numpy()
+            start = env.operator.judge_step - args.earlier  # the operator may move its moment up (sight_steps)
+            if demo is not None and t >= start:
+                action = action.copy()
+                action[arm] = demo[t, arm]
             obs, _, success, _, _ = env.step(correct(action) if t >= start else action)
             if success:
                 break

@@ -36,6 +36,8 @@ def main() -> None:
     parser.add_argument("--condition", default="action_offset")
     parser.add_argument("--seeds", default="100000,100001,100002")
     parser.add_argument("--lead_steps", type=int, default=OperatorConfig.lead_steps)
+    parser.add_argument("--sight_steps", type=int, default=OperatorConfig.sight_steps)
+    parser.add_argument("--until", type=int, default=300, help="last step traced (cube grasps: right 131, left 291)")
     parser.add_argument("--mode", default="discrete", choices=["discrete", "continuous"])
     parser.add_argument("--every", type=int, default=20)
     args = parser.parse_args()
@@ -45,7 +47,8 @@ def main() -> None:
     policy = get_policy_class(cfg.type).from_pretrained(args.policy, config=cfg).eval()
     pre, post = make_pre_post_processors(cfg, pretrained_path=args.policy)
     env = AlohaOrpaGymEnv(failure=FailureConfig(condition=args.condition),
-                          operator=OperatorConfig(mode=args.mode, lead_steps=args.lead_steps), render_mode=None)
+                          operator=OperatorConfig(mode=args.mode, lead_steps=args.lead_steps,
+                                                            sight_steps=args.sight_steps), render_mode=None)
     for seed in (int(s) for s in args.seeds.split(",")):
         obs, _ = env.reset(seed=seed)
         policy.reset()
@@ -59,7 +62,7 @@ def main() -> None:
             obs, reward, done, _, _ = env.step(action[0].numpy())
             max_reward = max(max_reward, reward)
             error = env.grip_error()  # None under `none`
-            if t % args.every == 0 and error is not None and t <= env.operator.judge_step + args.lead_steps:
+            if t % args.every == 0 and error is not None and t <= args.until:
                 trace[t] = error[:3] * 100
             if done:
                 break

@@ -108,6 +108,7 @@ def test_feedback_mid_chunk_corrects_the_very_next_action_without_rerunning_the_
     assert len(calls) == 1, "the base must not be re-run for a feedback change"
     assert torch.equal(plain[1], base_chunk[:, 1])
     assert not torch.equal(corrected, base_chunk[:, 2])
+    assert torch.equal(policy.base_action(), base_chunk[:, 2])  # the base's own action under the correction
     # Cleared again: back to the base's own action for the rest of the chunk.
     cleared = policy.select_action(pre(with_feedback(frames[3], Feedback())))
     assert torch.equal(cleared, base_chunk[:, 3])

@@ -127,8 +127,9 @@ def _run_scripted(env, seed, steps):
 
 
 def test_operator_names_the_injected_direction_and_stays_silent_without_failure():
-    """A perfectly executed demo + an action_offset: the operator's word is the offset's own word."""
-    env = make("none", operator=OperatorConfig(mode="continuous", delay_steps=3))
+    """A perfectly executed demo + an action_offset: the operator's word is the offset's own word (at the
+    grasp moment: sight_steps 0; the earlier moment is the next test's)."""
+    env = make("none", operator=OperatorConfig(mode="continuous", delay_steps=3, sight_steps=0))
     env.reset(seed=1)
     judge = None
     assert _run_scripted(env, seed=1, steps=160) == []  # `none`: silent
@@ -158,6 +159,28 @@ def test_operator_discrete_mode_noise_and_repeat():
     assert [c[1] for c in changes] == [TOKEN_ID["too_close"]]
     np.testing.assert_array_equal(changes[0][2], np.zeros(6))  # discrete: no vector
     assert env.operator.n_feedback > 1  # restated while the error persisted, until the grasp
+
+
+def test_operator_with_sight_steps_speaks_once_an_error_has_lasted_that_long():
+    """A blip shorter than sight_steps is not named; a lasting error is, that many steps after it showed,
+    well before the grasp moment; an arm that stays on its reference is judged `good` at the grasp moment."""
+    from lerobot_orpa.envs.operator import SimulatedOperator
+
+    reference = np.tile([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0], (100, 1))
+    quat = reference[0, 3:]
+    op = SimulatedOperator(OperatorConfig(lead_steps=40, sight_steps=5))
+    op.reset("right", reference, 99, np.random.default_rng(0))
+    assert op.judge_step == 59
+    said = {}
+    for t in range(1, 100):
+        off = 0.02 if (3 <= t <= 5 or t >= 10) else 0.0  # a 3-step blip, then a lasting error from step 10
+        fb = op.observe(t, np.array([off, 0.0, 0.0]), quat)
+        said.setdefault(fb.token, t)
+    assert said == {"none": 1, "too_right": 14} and op.judge_step == 14 and op.n_feedback == 1
+
+    op.reset("right", reference, 99, np.random.default_rng(0))
+    spoken = [op.observe(t, np.zeros(3), quat).token for t in range(1, 100)]
+    assert spoken.index("good") + 1 == 59
 
 
 def test_render_overlays_the_feedback():

@@ -232,6 +232,31 @@ def test_action_only_fraction_mixes_demo_observations_into_a_resim_dataset(demo,
                                  "too_left", 0.03)
 
 
+def test_execution_fraction_puts_the_error_in_the_execution_not_the_chunk(demo, kin, tmp_path):
+    """An execution error (action_offset): the chunk is the demo's, the arm runs shifted, and the target is
+    the command that, run through the same shift, puts the grip point back on the demo's."""
+    from lerobot_orpa.kinematics.shift import StreamShift
+
+    kw = dict(episodes_per_demo=2, good_fraction=0.5, seed=2, directions=["too_left"], magnitude_min=0.03,
+              magnitude_max=0.03, arm="right", execution_fraction=1.0)
+    root = perturb(cfg_for(demo, tmp_path / "o", **kw))
+    assert sorted((r["word"], r["execution"]) for r in records(root)) == [("good", False), ("too_left", True)]
+    _, col = columns(root)
+    _, src = columns_of_demo(demo)
+    rec = next(r for r in records(root) if r["execution"])
+    frames = col["episode_index"] == rec["episode_index"]
+    np.testing.assert_array_equal(col[PERTURBED_ACTION][frames][:, 0], src["action"])  # the base's own chunk
+    assert np.abs(col["observation.state"][frames] - src["observation.state"]).max() > 0.01  # run shifted
+    target = col["action"][frames]
+    assert_moved_as_word(grip_delta(kin, target, src["action"], "right", GRASP), "too_right", 0.03)
+    fault = StreamShift(kin, "right", np.array(rec["offset"]))
+    for t in (0, 60, GRASP, 200):
+        executed = target[t] + fault.delta(target[t])
+        np.testing.assert_allclose(kin.fk(executed, "right")[0], kin.fk(src["action"][t], "right")[0], atol=2e-3)
+    good = col["episode_index"] == next(r["episode_index"] for r in records(root) if not r["execution"])
+    np.testing.assert_array_equal(col["action"][good], src["action"])
+
+
 @pytest.mark.slow
 def test_workers_give_the_same_dataset(demo, tmp_path):
     kw = dict(mode="kinematic", episodes_per_demo=2, good_fraction=0.5, seed=5, arm="left")
@@ -280,6 +305,8 @@ def bad_sources(tmp_path_factory):
         (None, {"mode": "kinematic", "perceived_env_state": True}, "--perceived_env_state"),
         (None, {"action_only_fraction": 1.5}, "--action_only_fraction=1.5 must be in"),
         (None, {"mode": "kinematic", "action_only_fraction": 0.5}, "--action_only_fraction=0.5 mixes"),
+        (None, {"execution_fraction": -0.5}, "--execution_fraction=-0.5 must be in"),
+        (None, {"execution_fraction": 0.5, "perceived_env_state": True}, "--perceived_env_state=true"),
     ],
 )
 def test_bad_input_names_the_flag(demo, bad_sources, tmp_path, source, kw, match):

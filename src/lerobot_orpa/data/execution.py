@@ -42,6 +42,8 @@ class Execution:
     state: np.ndarray | None = None  # resim only
     env_state: np.ndarray | None = None
     image_files: dict[str, Path] = field(default_factory=dict)
+    # execution errors only: (T, 14) the commands whose shifted execution is the demo (the residual's target)
+    target: np.ndarray | None = None
 
 
 _cache: dict = {}  # per-process AlohaKinematics / AlohaSim, built once
@@ -63,9 +65,11 @@ def _sim(job: Job) -> AlohaSim:
 def run(job: Job) -> Execution:
     spec = job.spec
     try:
-        if spec.mode == "kinematic":
-            return Execution(_kinematic(job))
-        return _resim(job)
+        execution = Execution(_kinematic(job)) if spec.mode == "kinematic" else _resim(job)
+        if spec.execution:
+            execution.target = _kinematics().offset_trajectory(job.reference, spec.arm, -spec.offset,
+                                                               start=spec.start_step)
+        return execution
     except KinematicsError as e:
         raise KinematicsError(
             f"corrective episode {spec.episode_index} (source episode {spec.source_episode}, {spec.word} "

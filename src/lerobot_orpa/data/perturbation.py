@@ -37,6 +37,10 @@ class EpisodeSpec:
     start_step: int
     seed: int
     mode: str = "resim"  # how the perturbed execution is computed (lerobot_orpa.data.execution)
+    # Where the error lives. False: in the base's chunk (a policy that plans wrong; the target is the demo).
+    # True: in the execution (the action_offset fault): the base's chunk is the demo's own, and the target
+    # is the command that makes the shifted arm execute the demo.
+    execution: bool = False
 
     @property
     def good(self) -> bool:
@@ -85,12 +89,14 @@ def sample_specs(
     seed: int,
     mode: str = "resim",
     action_only_fraction: float = 0.0,
+    execution_fraction: float = 0.0,
 ) -> list[EpisodeSpec]:
     """episodes_per_demo corrective episodes per demo; round(good_fraction * n) of them `good`.
 
     With mode resim, round(action_only_fraction * perturbed) of the perturbed episodes are made the
-    kinematic way (action perturbation only: observations stay the demo's), drawn from their own stream
-    so every other draw is the same as without them.
+    kinematic way (action perturbation only: observations stay the demo's); round(execution_fraction *
+    perturbed) are execution errors (EpisodeSpec.execution). Each share is drawn from its own stream, so
+    every other draw is the same as without it.
     """
     rng = np.random.default_rng(seed)
     n = num_source_episodes * episodes_per_demo
@@ -98,6 +104,8 @@ def sample_specs(
     perturbed = [i for i in range(n) if i not in good]
     chosen = np.random.default_rng([seed, 1]).permutation(perturbed)[: round(action_only_fraction * len(perturbed))]
     action_only = set(chosen.tolist())
+    chosen = np.random.default_rng([seed, 2]).permutation(perturbed)[: round(execution_fraction * len(perturbed))]
+    execution = set(chosen.tolist())
     specs = []
     for i in range(n):
         word = "good" if i in good else str(rng.choice(directions))
@@ -115,6 +123,7 @@ def sample_specs(
                 start_step=first_step,
                 seed=int(rng.integers(2**31)),
                 mode="kinematic" if i in action_only else mode,
+                execution=i in execution,
             )
         )
     return specs

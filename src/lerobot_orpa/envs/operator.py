@@ -1,4 +1,4 @@
-"""A simulated operator: watches the true state and speaks once the faulty arm is about to grasp.
+"""A simulated operator: watches the true state and speaks before the faulty arm grasps, or once it saw the error.
 
 What it compares: the faulty arm's true grip point (and orientation) against the same arm in a reference
 execution, the scripted demo for the episode's true object pose replayed in a shadow sim, at the same
@@ -10,6 +10,9 @@ When: `lead_steps` steps before the reference closes that arm's gripper, the ope
 speaks `delay_steps` later. The default 40 is where the gripper has ended its approach and hovers before
 going in (cube transfer: right arm at step 91, 10 cm above the cube; left arm at 251, 12 cm back of it).
 At 20 the gripper is halfway down to the cube, and a correction has 20 steps before the fingers reach it.
+With `sight_steps` > 0 (default 25, half a second) the moment comes earlier once the error has been
+nameable for that many steps in a row: a person names what they have watched go wrong for a while, not a
+blip, and before ACT's next chunk has copied the displaced arm (docs/results.md).
 The word is feedback.token_for_error of the error (+ Gaussian noise) with the tolerances below (`good`
 when within them); in `continuous` mode the vector is the error itself, in `discrete` mode it is zeros.
 The arm is the faulty one.
@@ -39,6 +42,7 @@ class OperatorConfig:
     tolerance: float = 0.01
     rotation_tolerance: float = 0.1
     lead_steps: int = 40
+    sight_steps: int = 25
     delay_steps: int = 0
     noise_std: float = 0.0
     rotation_noise_std: float = 0.0
@@ -50,7 +54,7 @@ class OperatorConfig:
         for name in ("tolerance", "rotation_tolerance"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"env.operator.{name}={getattr(self, name)}; give a positive value")
-        for name in ("lead_steps", "delay_steps", "noise_std", "rotation_noise_std", "repeat_every"):
+        for name in ("lead_steps", "sight_steps", "delay_steps", "noise_std", "rotation_noise_std", "repeat_every"):
             if getattr(self, name) < 0:
                 raise ValueError(f"env.operator.{name}={getattr(self, name)}; give a value >= 0")
 
@@ -85,6 +89,7 @@ class SimulatedOperator:
         self._silent = reference is None
         self._arm, self._reference, self._grasp, self._rng = arm, reference, grasp, rng
         self.judge_step = max(1, grasp - self.config.lead_steps)
+        self._visible_for = 0
         self._pending: tuple[int, Feedback] | None = None
         self._next_check: int | None = None
 
@@ -108,11 +113,22 @@ class SimulatedOperator:
         nameable[3] = 0.0
         return token_for_error(nameable, c.tolerance, c.rotation_tolerance), error
 
+    def _watch(self, t: int, pos, quat) -> None:
+        """Moves the moment up to t once the true error has been nameable (not `good`) for sight_steps steps."""
+        nameable = self.error(t, pos, quat)
+        nameable[3] = 0.0
+        seen = token_for_error(nameable, self.config.tolerance, self.config.rotation_tolerance) != "good"
+        self._visible_for = self._visible_for + 1 if seen else 0
+        if self._visible_for >= self.config.sight_steps:
+            self.judge_step = t
+
     def observe(self, t: int, pos, quat) -> Feedback:
         """The latched feedback after step t, given the faulty arm's true grip pose at t."""
         if self._silent:
             return self.feedback
         c = self.config
+        if c.sight_steps and self.n_feedback == 0 and self._pending is None and t < self.judge_step:
+            self._watch(t, pos, quat)
         if t == self.judge_step:
             token, error = self._judge(t, pos, quat)
             vector = error if (c.mode == "continuous" and token != "good") else np.zeros(6)

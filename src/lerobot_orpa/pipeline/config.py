@@ -100,7 +100,8 @@ class OrpaConfig:
 @dataclass
 class ActIkConfig:
     feedback_modes: list[str] = field(default_factory=lambda: ["discrete", "continuous"])
-    offset_size: float = 0.02
+    # The centre of the benchmark's 2-3 cm faults: the size ORPA's corrective data teaches a word too.
+    offset_size: float = 0.025
     rotation_size: float = 0.1
 
 

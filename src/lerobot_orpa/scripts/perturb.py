@@ -53,6 +53,11 @@ class PerturbConfig:
     # demo's, i.e. the arm as it is once a correction has brought it back, with the same residual target:
     # without them the residual has only seen the arm off-target and fades as the arm recovers.
     action_only_fraction: float = 0.0
+    # This share of the perturbed episodes is an execution error (the action_offset fault): the chunk in
+    # observation.perturbed_action is the demo's, which a good base commands, and `action` is the command
+    # whose shifted execution is the demo. The rest hold the error in the chunk (a base that plans wrong),
+    # with the demo as `action`. Under action_offset the base's chunk is right and only its execution is off.
+    execution_fraction: float = 0.0
     chunk_size: int = 100  # length of observation.perturbed_action
     perceived_env_state: bool = False  # resim: write the displaced target as observation.environment_state
     images: bool = True  # keep the source's cameras (resim re-renders them; kinematic copies them)
@@ -102,6 +107,13 @@ def validate(cfg: PerturbConfig) -> None:
             f"--action_only_fraction={cfg.action_only_fraction} mixes kinematic episodes into a resim dataset; "
             "with --mode=kinematic every episode is action-only already, so leave it at 0"
         )
+    if not 0.0 <= cfg.execution_fraction <= 1.0:
+        raise ValueError(f"--execution_fraction={cfg.execution_fraction} must be in [0, 1]")
+    if cfg.execution_fraction > 0 and cfg.perceived_env_state:
+        raise ValueError(
+            f"--execution_fraction={cfg.execution_fraction} makes execution errors, but --perceived_env_state=true "
+            "makes perception errors (a base that plans toward a displaced object); use one of them"
+        )
     if cfg.perceived_env_state and cfg.mode != "resim":
         raise ValueError("--perceived_env_state=true needs --mode=resim (kinematic mode copies observations)")
     if cfg.render_quality not in RENDER_QUALITIES:
@@ -141,6 +153,7 @@ def perturb(cfg: PerturbConfig) -> Path:
     specs = sample_specs(
         source.num_episodes, cfg.episodes_per_demo, cfg.directions, cfg.magnitude_min, cfg.magnitude_max,
         cfg.arm, cfg.start_phase, first, cfg.good_fraction, cfg.seed, cfg.mode, cfg.action_only_fraction,
+        cfg.execution_fraction,
     )
     cameras = source.camera_keys if cfg.images else []
     sizes = {camera_size(source, key) for key in cameras}

@@ -245,6 +245,10 @@ class ActOrpaPolicy(PreTrainedPolicy):
         self._step += 1
         return action
 
+    def base_action(self) -> Tensor:
+        """The frozen base's own (normalized) action for the step select_action last returned, before the residual."""
+        return self._chunk[:, self._step - 1]
+
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
         """MSE(base chunk + residual, reference chunk) in joint units, over valid steps of samples with feedback."""
         if self.config.base_chunk_source == "dataset":

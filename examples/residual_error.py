@@ -1,0 +1,82 @@
+"""How far act_orpa's corrected command is from the exact "undo the fault", step by step, under action_offset.
+
+    MUJOCO_GL=egl .venv/bin/python examples/residual_error.py --policy <act_orpa checkpoint> \
+        [--episodes 12] [--sight_steps 25] [--steps 300]
+
+For every step once the simulated operator has spoken: the grip point of the command the policy sent,
+minus the grip point of the exact correction (the base's own action shifted by minus the true fault,
+through the fault's IK), in cm, world frame. A residual that undoes the fault exactly scores 0; one that
+ignores the word scores the fault. The mean error per axis tells which words it under- or over-corrects
+(for a `too_left` fault of dx = -2 cm, a mean dx of +1 cm is 1 cm too far back to the right). Seeds 100000
+upward, the benchmark's. The base's action is ActOrpaPolicy.base_action().
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import torch
+from lerobot.configs.policies import PreTrainedConfig
+from lerobot.envs.utils import preprocess_observation
+from lerobot.policies.factory import get_policy_class, make_pre_post_processors
+
+import lerobot_orpa  # noqa: F401  (registers act_orpa, act_ik, aloha_orpa)
+from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
+from lerobot_orpa.envs.failure import FailureConfig
+from lerobot_orpa.envs.operator import OperatorConfig
+from lerobot_orpa.kinematics import AlohaKinematics
+from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES, StreamShift
+
+
+def _batched(obs: dict) -> dict:
+    return {k: _batched(v) if isinstance(v, dict) else np.expand_dims(v, 0) for k, v in obs.items()}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--policy", required=True, help="a saved act_orpa folder")
+    parser.add_argument("--episodes", type=int, default=12)
+    parser.add_argument("--seed", type=int, default=100_000)
+    parser.add_argument("--sight_steps", type=int, default=OperatorConfig.sight_steps)
+    parser.add_argument("--steps", type=int, default=300, help="steps per episode looked at")
+    args = parser.parse_args()
+
+    cfg = PreTrainedConfig.from_pretrained(args.policy)
+    cfg.pretrained_path, cfg.device = args.policy, "cpu"
+    if cfg.type != "act_orpa":
+        raise SystemExit(f"--policy is a {cfg.type!r} checkpoint; give an act_orpa one")
+    policy = get_policy_class(cfg.type).from_pretrained(args.policy, config=cfg).eval()
+    pre, post = make_pre_post_processors(cfg, pretrained_path=args.policy)
+    env = AlohaOrpaGymEnv(failure=FailureConfig(condition="action_offset"),
+                          operator=OperatorConfig(sight_steps=args.sight_steps), render_mode=None)
+    kinematics = AlohaKinematics()
+    norms = []
+    for seed in range(args.seed, args.seed + args.episodes):
+        obs, _ = env.reset(seed=seed)
+        policy.reset()
+        ep = env.episode
+        exact = StreamShift(AlohaKinematics(*SHIFT_TOLERANCES), ep.arm, -ep.offset)
+        errors = []
+        for _ in range(args.steps):
+            batch = preprocess_observation(_batched(obs))
+            batch["task"] = [env.task_description]
+            with torch.inference_mode():
+                action = post(policy.select_action(pre(batch)))[0].numpy()
+                base = post(policy.base_action())[0].numpy()
+            if env.operator.n_feedback:
+                ideal = base + exact.delta(base)
+                errors.append(kinematics.fk(action, ep.arm)[0] - kinematics.fk(ideal, ep.arm)[0])
+            obs, _, success, _, _ = env.step(action)
+            if success:
+                break
+        errors = np.asarray(errors) * 100
+        norms.append(np.linalg.norm(errors, axis=1))
+        fault = np.round(ep.offset[:3] * 100, 1).tolist()
+        print(f"{seed} {ep.arm} {ep.direction} {ep.magnitude * 100:.1f} cm (fault {fault}):"
+              f" mean error {np.round(errors.mean(0), 2).tolist()} cm, mean |error| {norms[-1].mean():.2f} cm")
+    print(f"mean |error| over {args.episodes} episodes: {np.concatenate(norms).mean():.2f} cm")
+
+
+if __name__ == "__main__":
+    main()
