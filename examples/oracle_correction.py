@@ -20,23 +20,14 @@ from __future__ import annotations
 import argparse
 from collections import Counter
 
-import numpy as np
-import torch
-from lerobot.configs.policies import PreTrainedConfig
-from lerobot.envs.utils import preprocess_observation
-from lerobot.policies.factory import get_policy_class, make_pre_post_processors
+from _policy import action, load
 
-import lerobot_orpa  # noqa: F401  (registers act_orpa, act_ik, aloha_orpa)
 from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
 from lerobot_orpa.envs.failure import ActionOffset, FailureConfig
 from lerobot_orpa.envs.operator import OperatorConfig
 from lerobot_orpa.kinematics import AlohaKinematics
 from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES
 from lerobot_orpa.sim.scripted import scripted_trajectory
-
-
-def _batched(obs: dict) -> dict:
-    return {k: _batched(v) if isinstance(v, dict) else np.expand_dims(v, 0) for k, v in obs.items()}
 
 
 def main() -> None:
@@ -53,12 +44,7 @@ def main() -> None:
                         help="the faulty arm replays the scripted demo (fault cancelled) instead of the policy")
     args = parser.parse_args()
 
-    cfg = PreTrainedConfig.from_pretrained(args.policy)
-    cfg.pretrained_path, cfg.device = args.policy, "cpu"
-    if args.n_action_steps is not None:
-        cfg.n_action_steps = args.n_action_steps
-    policy = get_policy_class(cfg.type).from_pretrained(args.policy, config=cfg).eval()
-    pre, post = make_pre_post_processors(cfg, pretrained_path=args.policy)
+    policy, pre, post = load(args.policy, args.n_action_steps)
     operator = OperatorConfig(lead_steps=args.lead_steps, sight_steps=args.sight_steps)
     env = AlohaOrpaGymEnv(failure=FailureConfig(condition="action_offset"), operator=operator, render_mode=None)
     kinematics = AlohaKinematics(*SHIFT_TOLERANCES)
@@ -72,15 +58,11 @@ def main() -> None:
         arm = slice(0, 7) if ep.arm == "left" else slice(7, 14)  # its joints and gripper
         success = False
         for t in range(400):
-            batch = preprocess_observation(_batched(obs))
-            batch["task"] = [env.task_description]
-            with torch.inference_mode():
-                action = post(policy.select_action(pre(batch)))[0].numpy()
+            a = action(policy, pre, post, env, obs)
             start = env.operator.judge_step - args.earlier  # the operator may move its moment up (sight_steps)
             if demo is not None and t >= start:
-                action = action.copy()
-                action[arm] = demo[t, arm]
-            obs, _, success, _, _ = env.step(correct(action) if t >= start else action)
+                a[arm] = demo[t, arm]
+            obs, _, success, _, _ = env.step(correct(a) if t >= start else a)
             if success:
                 break
         counts[ep.arm, success] += 1

@@ -17,20 +17,13 @@ import argparse
 
 import numpy as np
 import torch
-from lerobot.configs.policies import PreTrainedConfig
-from lerobot.envs.utils import preprocess_observation
-from lerobot.policies.factory import get_policy_class, make_pre_post_processors
+from _policy import action, load
 
-import lerobot_orpa  # noqa: F401  (registers act_orpa, act_ik, aloha_orpa)
 from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
 from lerobot_orpa.envs.failure import FailureConfig
 from lerobot_orpa.envs.operator import OperatorConfig
 from lerobot_orpa.kinematics import AlohaKinematics
 from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES, StreamShift
-
-
-def _batched(obs: dict) -> dict:
-    return {k: _batched(v) if isinstance(v, dict) else np.expand_dims(v, 0) for k, v in obs.items()}
 
 
 def main() -> None:
@@ -42,32 +35,27 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=300, help="steps per episode looked at")
     args = parser.parse_args()
 
-    cfg = PreTrainedConfig.from_pretrained(args.policy)
-    cfg.pretrained_path, cfg.device = args.policy, "cpu"
-    if cfg.type != "act_orpa":
-        raise SystemExit(f"--policy is a {cfg.type!r} checkpoint; give an act_orpa one")
-    policy = get_policy_class(cfg.type).from_pretrained(args.policy, config=cfg).eval()
-    pre, post = make_pre_post_processors(cfg, pretrained_path=args.policy)
+    policy, pre, post = load(args.policy)
+    if policy.config.type != "act_orpa":
+        raise SystemExit(f"--policy is a {policy.config.type!r} checkpoint; give an act_orpa one")
     env = AlohaOrpaGymEnv(failure=FailureConfig(condition="action_offset"),
                           operator=OperatorConfig(sight_steps=args.sight_steps), render_mode=None)
-    kinematics = AlohaKinematics()
+    kinematics = AlohaKinematics(*SHIFT_TOLERANCES)  # FK is exact; the tolerances are the fault's IK
     norms = []
     for seed in range(args.seed, args.seed + args.episodes):
         obs, _ = env.reset(seed=seed)
         policy.reset()
         ep = env.episode
-        exact = StreamShift(AlohaKinematics(*SHIFT_TOLERANCES), ep.arm, -ep.offset)
+        exact = StreamShift(kinematics, ep.arm, -ep.offset)
         errors = []
         for _ in range(args.steps):
-            batch = preprocess_observation(_batched(obs))
-            batch["task"] = [env.task_description]
+            a = action(policy, pre, post, env, obs)
             with torch.inference_mode():
-                action = post(policy.select_action(pre(batch)))[0].numpy()
                 base = post(policy.base_action())[0].numpy()
             if env.operator.n_feedback:
                 ideal = base + exact.delta(base)
-                errors.append(kinematics.fk(action, ep.arm)[0] - kinematics.fk(ideal, ep.arm)[0])
-            obs, _, success, _, _ = env.step(action)
+                errors.append(kinematics.fk(a, ep.arm)[0] - kinematics.fk(ideal, ep.arm)[0])
+            obs, _, success, _, _ = env.step(a)
             if success:
                 break
         errors = np.asarray(errors) * 100

@@ -15,19 +15,11 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-import torch
-from lerobot.configs.policies import PreTrainedConfig
-from lerobot.envs.utils import preprocess_observation
-from lerobot.policies.factory import get_policy_class, make_pre_post_processors
+from _policy import action, load
 
-import lerobot_orpa  # noqa: F401  (registers act_orpa, act_ik, aloha_orpa)
 from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
 from lerobot_orpa.envs.failure import FailureConfig
 from lerobot_orpa.envs.operator import OperatorConfig
-
-
-def _batched(obs: dict) -> dict:
-    return {k: _batched(v) if isinstance(v, dict) else np.expand_dims(v, 0) for k, v in obs.items()}
 
 
 def main() -> None:
@@ -42,10 +34,7 @@ def main() -> None:
     parser.add_argument("--every", type=int, default=20)
     args = parser.parse_args()
 
-    cfg = PreTrainedConfig.from_pretrained(args.policy)
-    cfg.pretrained_path, cfg.device = args.policy, "cpu"
-    policy = get_policy_class(cfg.type).from_pretrained(args.policy, config=cfg).eval()
-    pre, post = make_pre_post_processors(cfg, pretrained_path=args.policy)
+    policy, pre, post = load(args.policy)
     env = AlohaOrpaGymEnv(failure=FailureConfig(condition=args.condition),
                           operator=OperatorConfig(mode=args.mode, lead_steps=args.lead_steps,
                                                             sight_steps=args.sight_steps), render_mode=None)
@@ -55,11 +44,7 @@ def main() -> None:
         ep = env.episode
         trace, max_reward = {}, 0.0
         for t in range(1, 401):
-            batch = preprocess_observation(_batched(obs))
-            batch["task"] = [env.task_description]
-            with torch.inference_mode():
-                action = post(policy.select_action(pre(batch)))
-            obs, reward, done, _, _ = env.step(action[0].numpy())
+            obs, reward, done, _, _ = env.step(action(policy, pre, post, env, obs))
             max_reward = max(max_reward, reward)
             error = env.grip_error()  # None under `none`
             if t % args.every == 0 and error is not None and t <= args.until:

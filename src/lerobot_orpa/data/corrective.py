@@ -55,10 +55,8 @@ def camera_size(source: DemoSource, key: str) -> tuple[int, int]:
 
 def write_episode(dataset, source: DemoSource, episode: SourceEpisode, spec: EpisodeSpec, execution: Execution,
                   chunk_size: int, cameras: list[str], task: str | None, perceived_env_state: bool) -> None:
-    # An execution error: the base commands the demo (its chunk) and the arm runs it shifted (the states).
-    base = episode.action if spec.execution else execution.perturbed
-    chunks = action_chunks(base.astype(np.float32), chunk_size)
-    target = execution.target if spec.execution else episode.action
+    chunks = action_chunks(execution.perturbed.astype(np.float32), chunk_size)
+    target = episode.action if execution.target is None else execution.target
     label = spec.feedback().as_frame()
     resim = execution.state is not None
     state = execution.state if resim else episode.state

@@ -38,7 +38,7 @@ class Job:
 
 @dataclass
 class Execution:
-    perturbed: np.ndarray  # (T, 14) executed actions
+    perturbed: np.ndarray  # (T, 14) what the base's chunk holds: the executed actions (an execution error: the demo's)
     state: np.ndarray | None = None  # resim only
     env_state: np.ndarray | None = None
     image_files: dict[str, Path] = field(default_factory=dict)
@@ -65,10 +65,12 @@ def _sim(job: Job) -> AlohaSim:
 def run(job: Job) -> Execution:
     spec = job.spec
     try:
-        execution = Execution(_kinematic(job)) if spec.mode == "kinematic" else _resim(job)
-        if spec.execution:
-            execution.target = _kinematics().offset_trajectory(job.reference, spec.arm, -spec.offset,
-                                                               start=spec.start_step)
+        if not spec.execution:
+            return Execution(_kinematic(job)) if spec.mode == "kinematic" else _resim(job)
+        # An execution error: the base commands the demo (its chunk), the arm runs it shifted (resim states).
+        execution = _resim(job) if spec.mode == "resim" else Execution(job.reference)
+        execution.perturbed = job.reference.copy()
+        execution.target = _kinematics().offset_trajectory(job.reference, spec.arm, -spec.offset, start=spec.start_step)
         return execution
     except KinematicsError as e:
         raise KinematicsError(

@@ -108,16 +108,17 @@ class SimulatedOperator:
             [self._rng.normal(0, c.noise_std, 3) if c.noise_std else np.zeros(3),
              self._rng.normal(0, c.rotation_noise_std, 3) if c.rotation_noise_std else np.zeros(3)]
         )
+        return self._word(error), error
+
+    def _word(self, error: np.ndarray) -> str:
         # The vocabulary has no roll word: a person names the largest error they have a word for.
         nameable = error.copy()
         nameable[3] = 0.0
-        return token_for_error(nameable, c.tolerance, c.rotation_tolerance), error
+        return token_for_error(nameable, self.config.tolerance, self.config.rotation_tolerance)
 
     def _watch(self, t: int, pos, quat) -> None:
         """Moves the moment up to t once the true error has been nameable (not `good`) for sight_steps steps."""
-        nameable = self.error(t, pos, quat)
-        nameable[3] = 0.0
-        seen = token_for_error(nameable, self.config.tolerance, self.config.rotation_tolerance) != "good"
+        seen = self._word(self.error(t, pos, quat)) != "good"
         self._visible_for = self._visible_for + 1 if seen else 0
         if self._visible_for >= self.config.sight_steps:
             self.judge_step = t
