@@ -29,6 +29,7 @@ def checkpoints(tmp_path_factory):
         out[mode] = make_checkpoint(
             MakeCheckpointConfig(base=str(base), out=str(root / mode), offset_size=0.02, rotation_size=0.1, feedback_mode=mode)
         )
+    out["tracking"] = make_checkpoint(MakeCheckpointConfig(base=str(base), out=str(root / "tracking"), joint_offset="tracking"))
     return out
 
 
@@ -63,27 +64,52 @@ def test_a_word_moves_the_gripper_the_opposite_way_by_offset_size(checkpoints, d
     assert joints[6] == pytest.approx(demo_action[6], abs=1e-6)  # and the gripper
 
 
-def test_a_held_word_is_re_solved_only_as_the_arm_moves_and_stays_on_size(checkpoints):
-    """act_ik shares the fault's StreamShift: along a demo, far fewer IK solves than steps, each step on size."""
-    task = "AlohaTransferCube-v0"
-    actions = scripted_trajectory(task, sample_object_pose(task, np.random.default_rng(1)))[:200]
-    policy = load(checkpoints["discrete"])
-    solves, solve = 0, policy.kinematics.shift_joints
+def _count_solves(policy) -> list:
+    solves, solve = [], policy.kinematics.shift_joints
 
     def counted(*args, **kw):
-        nonlocal solves
-        solves += 1
+        solves.append(args)
         return solve(*args, **kw)
 
     policy.kinematics.shift_joints = counted
+    return solves
+
+
+def test_tracking_re_solves_a_held_word_only_as_the_arm_moves_and_stays_on_size(checkpoints):
+    """joint_offset=tracking shares the fault's StreamShift: far fewer IK solves than steps, each step on size."""
+    task = "AlohaTransferCube-v0"
+    actions = scripted_trajectory(task, sample_object_pose(task, np.random.default_rng(1)))[:200]
+    policy = load(checkpoints["tracking"])
+    solves = _count_solves(policy)
     for a in actions:
         joints, _ = corrected_joints(policy, a, **{FEEDBACK_TOKEN: TOKEN_ID["too_far"], FEEDBACK_ARM: 2})
         moved = KIN.fk(joints, "right")[0] - KIN.fk(a, "right")[0]
         np.testing.assert_allclose(moved, -DIRECTIONS["too_far"][:3] * 0.02, atol=0.005)  # 3 mm IK + re-use
-    assert 0 < solves < len(actions) // 2, solves
+    assert 1 < len(solves) < len(actions) // 2, len(solves)
     joints, _ = corrected_joints(policy, actions[-1], **{FEEDBACK_TOKEN: TOKEN_ID["too_close"], FEEDBACK_ARM: 2})
     moved = KIN.fk(joints, "right")[0] - KIN.fk(actions[-1], "right")[0]  # a new word is solved at once
     np.testing.assert_allclose(moved, -DIRECTIONS["too_close"][:3] * 0.02, atol=0.004)
+
+
+def test_fixed_holds_the_joint_change_solved_when_the_word_came_and_the_grip_point_drifts(checkpoints):
+    """The paper's baseline (the default): one IK solve per word, the same joint change on every later action."""
+    task = "AlohaTransferCube-v0"
+    actions = scripted_trajectory(task, sample_object_pose(task, np.random.default_rng(1)))[25:160]
+    policy = load(checkpoints["discrete"])
+    assert policy.config.joint_offset == "fixed"
+    solves = _count_solves(policy)
+    changes, moved = [], []
+    for a in actions:
+        joints, _ = corrected_joints(policy, a, **{FEEDBACK_TOKEN: TOKEN_ID["too_left"], FEEDBACK_ARM: 2})
+        changes.append(joints - a)
+        moved.append(KIN.fk(joints, "right")[0] - KIN.fk(a, "right")[0])
+    assert len(solves) == 1
+    np.testing.assert_allclose(changes, np.broadcast_to(changes[0], np.shape(changes)), atol=1e-5)  # float32 round trip
+    np.testing.assert_allclose(moved[0], -DIRECTIONS["too_left"][:3] * 0.02, atol=0.004)  # on size where solved
+    drift = np.linalg.norm(np.asarray(moved) - moved[0], axis=1).max()
+    assert drift > 0.01, drift  # the arm moved on: the same joint change now also lifts the grip point
+    corrected_joints(policy, actions[-1], **{FEEDBACK_TOKEN: TOKEN_ID["too_far"], FEEDBACK_ARM: 2})
+    assert len(solves) == 2  # a new word is solved again
 
 
 def test_rotation_word_turns_the_gripper_back(checkpoints, demo_action):
@@ -140,6 +166,7 @@ def test_feedback_changes_the_next_action(checkpoints):
 def test_make_checkpoint_writes_act_ik_and_refuses_to_overwrite(checkpoints, tmp_path):
     config = PreTrainedConfig.from_pretrained(checkpoints["discrete"])
     assert config.type == "act_ik" and config.offset_size == 0.02 and config.base_config["type"] == "act"
+    assert config.joint_offset == "fixed"
     assert set(config.input_features) == {"observation.state", "observation.environment_state"}
     (tmp_path / "taken").mkdir()
     (tmp_path / "taken" / "file").write_text("x")
@@ -147,6 +174,8 @@ def test_make_checkpoint_writes_act_ik_and_refuses_to_overwrite(checkpoints, tmp
         make_checkpoint(MakeCheckpointConfig(base=str(checkpoints["base"]), out=str(tmp_path / "taken")))
     with pytest.raises(ValueError, match="policy.feedback_mode"):
         make_checkpoint(MakeCheckpointConfig(base=str(checkpoints["base"]), out=str(tmp_path / "x"), feedback_mode="loud"))
+    with pytest.raises(ValueError, match="policy.joint_offset"):
+        make_checkpoint(MakeCheckpointConfig(base=str(checkpoints["base"]), out=str(tmp_path / "x"), joint_offset="often"))
     assert not (tmp_path / "x").exists() and [p.name for p in tmp_path.iterdir()] == ["taken"]
 
 

@@ -183,6 +183,23 @@ def test_operator_with_sight_steps_speaks_once_an_error_has_lasted_that_long():
     assert spoken.index("good") + 1 == 59
 
 
+@pytest.mark.parametrize("vector, expected", [("named", [-0.02, 0, 0]), ("full", [-0.02, 0.006, -0.008])])
+def test_continuous_operator_gives_the_word_with_its_size_or_the_whole_error(vector, expected):
+    """`named`: the word's direction times the error along it (the other axes are within tolerance, as a
+    person saying "2 cm too left" leaves them out); `full`: the whole error the operator sees."""
+    from lerobot_orpa.envs.operator import SimulatedOperator
+
+    reference = np.tile([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0], (60, 1))
+    op = SimulatedOperator(OperatorConfig(mode="continuous", vector=vector, lead_steps=10, sight_steps=0))
+    op.reset("left", reference, 59, np.random.default_rng(0))
+    for t in range(1, 60):
+        fb = op.observe(t, np.array([-0.02, 0.006, -0.008]), reference[0, 3:])
+    assert fb.token == "too_left" and fb.arm == 1
+    np.testing.assert_allclose(fb.vector, [*expected, 0, 0, 0], atol=1e-7)
+    with pytest.raises(ValueError, match="env.operator.vector"):
+        OperatorConfig(vector="loud")
+
+
 def test_render_overlays_the_feedback():
     env = make("action_offset", directions=["too_left"], arm="right")
     env.reset(seed=1)

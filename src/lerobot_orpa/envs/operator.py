@@ -14,7 +14,11 @@ With `sight_steps` > 0 (default 25, half a second) the moment comes earlier once
 nameable for that many steps in a row: a person names what they have watched go wrong for a while, not a
 blip, and before ACT's next chunk has copied the displaced arm (docs/results.md).
 The word is feedback.token_for_error of the error (+ Gaussian noise) with the tolerances below (`good`
-when within them); in `continuous` mode the vector is the error itself, in `discrete` mode it is zeros.
+when within them). In `continuous` mode the vector is a direction with a magnitude: the word's direction
+times the error along it (`vector="named"`, what a person says: "2.3 cm too left", and the form corrective
+data is labelled in), or the whole error (`vector="full"`, which also holds the base's own deviations from
+the reference on the other axes: 0.85 cm from the fault on average against 0.41 cm, docs/results.md).
+In `discrete` mode the vector is zeros.
 The arm is the faulty one.
 The env's observation holds the last utterance until the next one (a latched channel, as a key pressed at
 deployment): a policy sees the feedback on every following step. With `repeat_every` > 0 the operator
@@ -29,9 +33,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lerobot_orpa.feedback import ARM_ID, NO_FEEDBACK, Feedback, token_for_error
+from lerobot_orpa.feedback import ARM_ID, DIRECTIONS, NO_FEEDBACK, Feedback, token_for_error
 
 OPERATOR_MODES = ("discrete", "continuous")
+VECTORS = ("named", "full")
 
 
 @dataclass
@@ -39,6 +44,7 @@ class OperatorConfig:
     """How the simulated operator speaks; tolerances and noise in metres / radians, delays in steps."""
 
     mode: str = "discrete"
+    vector: str = "named"
     tolerance: float = 0.01
     rotation_tolerance: float = 0.1
     lead_steps: int = 40
@@ -51,6 +57,8 @@ class OperatorConfig:
     def __post_init__(self):
         if self.mode not in OPERATOR_MODES:
             raise ValueError(f"env.operator.mode={self.mode!r}; use one of {list(OPERATOR_MODES)}")
+        if self.vector not in VECTORS:
+            raise ValueError(f"env.operator.vector={self.vector!r}; use one of {list(VECTORS)}")
         for name in ("tolerance", "rotation_tolerance"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"env.operator.{name}={getattr(self, name)}; give a positive value")
@@ -110,6 +118,14 @@ class SimulatedOperator:
         )
         return self._word(error), error
 
+    def _utterance(self, token: str, error: np.ndarray) -> Feedback:
+        arm = ARM_ID[self._arm]
+        if self.config.mode == "discrete" or token == "good":
+            return Feedback(token, np.zeros(6), arm)
+        if self.config.vector == "full":
+            return Feedback(token, error, arm)
+        return Feedback.directional(token, float(error @ DIRECTIONS[token]), arm)
+
     def _word(self, error: np.ndarray) -> str:
         # The vocabulary has no roll word: a person names the largest error they have a word for.
         nameable = error.copy()
@@ -131,9 +147,7 @@ class SimulatedOperator:
         if c.sight_steps and self.n_feedback == 0 and self._pending is None and t < self.judge_step:
             self._watch(t, pos, quat)
         if t == self.judge_step:
-            token, error = self._judge(t, pos, quat)
-            vector = error if (c.mode == "continuous" and token != "good") else np.zeros(6)
-            self._pending = (t + c.delay_steps, Feedback(token, vector, ARM_ID[self._arm]))
+            self._pending = (t + c.delay_steps, self._utterance(*self._judge(t, pos, quat)))
         if self._pending is not None and t >= self._pending[0]:
             self.feedback, self._pending = self._pending[1], None
             self.n_feedback += 1

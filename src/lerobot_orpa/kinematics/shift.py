@@ -27,11 +27,14 @@ class StreamShift:
     RESOLVE_RAD = 0.03
     ROTATION_RESOLVE_RAD = 0.01
 
-    def __init__(self, kinematics, arm: str, offset):
+    def __init__(self, kinematics, arm: str, offset, resolve_rad: float | None = None):
+        """resolve_rad: joint motion that triggers a new solve (default by offset kind); math.inf solves once,
+        at the first action, and holds that joint change (act_ik's `fixed` joint offset)."""
         self.kinematics, self.arm = kinematics, arm
         self.offset = np.asarray(offset, dtype=np.float64)
         self._joints = ARM_JOINTS[arm]
-        self._resolve = self.ROTATION_RESOLVE_RAD if np.any(self.offset[3:]) else self.RESOLVE_RAD
+        default = self.ROTATION_RESOLVE_RAD if np.any(self.offset[3:]) else self.RESOLVE_RAD
+        self._resolve = default if resolve_rad is None else resolve_rad
         self._solved_for: np.ndarray | None = None
         self._delta = np.zeros(14)
 

@@ -103,6 +103,7 @@ class ActIkConfig:
     # The centre of the benchmark's 2-3 cm faults: the size ORPA's corrective data teaches a word too.
     offset_size: float = 0.025
     rotation_size: float = 0.1
+    joint_offset: str = "fixed"  # the paper's baseline; `tracking` re-solves it as the arm moves (docs/env.md)
 
 
 @dataclass

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import select
 import shlex
 import shutil
 import subprocess
@@ -71,10 +72,7 @@ def _run(stage: Stage, head: str, out: Path) -> None:
     with open(log, "wb") as f:
         proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env)
         try:
-            while chunk := os.read(proc.stdout.fileno(), 65536):  # tee: the CLI's own progress bars show live
-                sys.stdout.buffer.write(chunk)
-                sys.stdout.buffer.flush()
-                f.write(chunk)
+            _tee(proc, f)
             rc = proc.wait()
         except BaseException:
             proc.kill()
@@ -89,3 +87,19 @@ def _run(stage: Stage, head: str, out: Path) -> None:
               "finished": time.strftime("%Y-%m-%dT%H:%M:%S")}
     (out / MARKERS / f"{stage.name}.json").write_text(json.dumps(marker, indent=2))
     print(f"{head}: done in {seconds:.0f} s", flush=True)
+
+
+def _tee(proc: subprocess.Popen, log) -> None:
+    """Copy the CLI's output to stdout and its log as it comes (its progress bars show live), until it has
+    exited: a process it left behind holding the pipe open (a stray worker) must not stall the pipeline."""
+    fd = proc.stdout.fileno()
+    while True:
+        if select.select([fd], [], [], 1.0)[0]:
+            chunk = os.read(fd, 65536)
+            if not chunk:
+                return
+            sys.stdout.buffer.write(chunk)
+            sys.stdout.buffer.flush()
+            log.write(chunk)
+        elif proc.poll() is not None:
+            return

@@ -127,7 +127,8 @@ def build(cfg: PipelineConfig) -> list[Stage]:
             lambda ik_dir=ik_dir, mode=mode: [
                 sys.executable, "-m", "lerobot_orpa.policies.act_ik.make_checkpoint",
                 *_flags(base=act_ckpt, out=ik_dir, offset_size=cfg.act_ik.offset_size,
-                        rotation_size=cfg.act_ik.rotation_size, feedback_mode=mode),
+                        rotation_size=cfg.act_ik.rotation_size, feedback_mode=mode,
+                        joint_offset=cfg.act_ik.joint_offset),
             ],
         ))
 

@@ -8,6 +8,7 @@ from lerobot.configs import PreTrainedConfig
 from lerobot_orpa.policies.frozen_base import FrozenACTConfig
 
 FEEDBACK_MODES = ("discrete", "continuous")
+JOINT_OFFSETS = ("fixed", "tracking")
 
 
 @PreTrainedConfig.register_subclass("act_ik")
@@ -20,6 +21,11 @@ class ActIkConfig(FrozenACTConfig):
     rotation_size: radians it turns per rotation word (too_cw -> turned counter-clockwise).
     feedback_mode: `discrete` reads the token (fixed offset); `continuous` reads the vector and moves by
         minus it (a zero vector moves nothing).
+    joint_offset: `fixed` (the paper's baseline) solves the IK once, at the first action the feedback
+        applies to, and adds that joint change to every later action: as the arm moves on, the same joint
+        change moves the grip point by a different amount (docs/env.md measures how much).
+        `tracking` re-solves it as the arm moves (kinematics.StreamShift), so the grip point keeps moving by
+        exactly the offset: the exact inverse of the env's action_offset fault, stronger than the paper's.
     The offset is not cumulative: it is a function of the current feedback, held while the feedback
     is, so a repeated word does not move the gripper further.
     """
@@ -27,11 +33,14 @@ class ActIkConfig(FrozenACTConfig):
     offset_size: float = 0.02
     rotation_size: float = 0.1
     feedback_mode: str = "discrete"
+    joint_offset: str = "fixed"
 
     def __post_init__(self):
         super().__post_init__()
         if self.feedback_mode not in FEEDBACK_MODES:
             raise ValueError(f"policy.feedback_mode={self.feedback_mode!r}; use one of {list(FEEDBACK_MODES)}")
+        if self.joint_offset not in JOINT_OFFSETS:
+            raise ValueError(f"policy.joint_offset={self.joint_offset!r}; use one of {list(JOINT_OFFSETS)}")
         if self.offset_size <= 0 or self.rotation_size <= 0:
             raise ValueError(
                 f"policy.offset_size={self.offset_size}, policy.rotation_size={self.rotation_size}; "

@@ -1,7 +1,8 @@
 """Write an act_ik checkpoint for `lerobot-eval --policy.path`: nothing is trained, the base is copied in.
 
     python -m lerobot_orpa.policies.act_ik.make_checkpoint --base=<ACT checkpoint folder> --out=<dir> \
-        [--offset_size=0.02] [--rotation_size=0.1] [--feedback_mode=discrete|continuous]
+        [--offset_size=0.02] [--rotation_size=0.1] [--feedback_mode=discrete|continuous] \
+        [--joint_offset=fixed|tracking]
 
 The folder is written beside --out and moved into place at the end, so a failed run leaves no
 half-checkpoint at --out.
@@ -23,6 +24,7 @@ class MakeCheckpointConfig:
     offset_size: float = 0.02
     rotation_size: float = 0.1
     feedback_mode: str = "discrete"
+    joint_offset: str = "fixed"
 
 
 def make_checkpoint(cfg: MakeCheckpointConfig) -> Path:
@@ -42,6 +44,7 @@ def make_checkpoint(cfg: MakeCheckpointConfig) -> Path:
         offset_size=cfg.offset_size,
         rotation_size=cfg.rotation_size,
         feedback_mode=cfg.feedback_mode,
+        joint_offset=cfg.joint_offset,
         device="cpu",
     )
     base = act_config_from_dict(config.base_config)

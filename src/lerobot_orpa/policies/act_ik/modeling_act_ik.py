@@ -2,13 +2,16 @@
 
 Each step: ACT's next action (its own chunk queue, untouched) -> the feedback's end-effector offset
 (opposite of the word's direction times offset_size/rotation_size, or minus the continuous vector) ->
-the joint offset that moves the arm's grip point by it, solved by IK at that very action -> added.
-The joint offset is kinematics.StreamShift's (re-solved once the arm has moved, as the env's fault is).
+the joint offset that moves the arm's grip point by it, solved by IK at the first action it applies to
+-> added. `joint_offset=fixed` (the paper's) holds that joint change; `tracking` re-solves it once the arm
+has moved, as the env's fault does (both are kinematics.StreamShift's).
 The feedback reaches the action of the step it is observed in, so a word changes the next executed
 action. Without feedback (token none), or with `good`, the action is ACT's own tensor, bit-identical.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import torch
@@ -56,6 +59,7 @@ class ActIkPolicy(PreTrainedPolicy):
         self.register_buffer("action_offset", offset.float())
         self.register_buffer("action_scale", scale.float())
         self.kinematics = AlohaKinematics(*SHIFT_TOLERANCES)  # the env fault's accuracy: 3 mm
+        self._resolve_rad = math.inf if config.joint_offset == "fixed" else None
         step = [config.offset_size] * 3 + [config.rotation_size] * 3
         # End-effector correction per token: the opposite of the word's direction; none/good move nothing.
         self._token_offsets = {VOCAB.index(w): -d.astype(np.float64) * step for w, d in DIRECTIONS.items()}
@@ -87,7 +91,7 @@ class ActIkPolicy(PreTrainedPolicy):
         """The joint change moving that arm's grip point by offset at q; a new offset starts a new stream."""
         shift = self._shifts.get((i, arm))
         if shift is None or not np.array_equal(shift.offset, offset):
-            shift = self._shifts[i, arm] = StreamShift(self.kinematics, arm, offset)
+            shift = self._shifts[i, arm] = StreamShift(self.kinematics, arm, offset, self._resolve_rad)
         return shift.delta(q)
 
     def correct(self, actions: Tensor, batch: dict[str, Tensor]) -> Tensor:
