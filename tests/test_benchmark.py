@@ -266,10 +266,11 @@ def test_missing_checkpoints_are_skipped_and_videos_kept(checkpoints, tmp_path):
 
 
 def test_operator_names_the_largest_error_it_has_a_word_for():
-    """A gripper rolled more than it is off (no roll word in the vocabulary) still gets a word, not a crash."""
+    """A gripper rolled more than it is off (no roll word in the vocabulary) still gets a word, not a crash;
+    the roll is in what it sees (`full`), not in what it names."""
     from lerobot_orpa.envs.operator import OperatorConfig, SimulatedOperator
 
-    op = SimulatedOperator(OperatorConfig(mode="continuous"))
+    op = SimulatedOperator(OperatorConfig(mode="continuous", vector="full"))
     reference = np.tile([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0], (26, 1))
     op.reset("right", reference, 25, np.random.default_rng(0))
     rolled = np.array([np.cos(0.25), np.sin(0.25), 0.0, 0.0])  # 0.5 rad about x
