@@ -18,7 +18,7 @@ from _policy import action, load
 from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
 from lerobot_orpa.envs.failure import FailureConfig
 from lerobot_orpa.envs.operator import OperatorConfig
-from lerobot_orpa.feedback import DIRECTIONS
+from lerobot_orpa.feedback import DIRECTIONS, Feedback
 
 
 def main() -> None:
@@ -43,8 +43,9 @@ def main() -> None:
             print(f"seed {seed}: said {said.token}")
             continue
         true = DIRECTIONS[ep.direction] * ep.magnitude
-        direction = DIRECTIONS[said.token]
-        vectors = {"full": said.vector.astype(np.float64), "named": direction * float(said.vector @ direction)}
+        full = said.vector.astype(np.float64)  # `named` is what the operator makes of it (SimulatedOperator._utterance)
+        named = Feedback.directional(said.token, float(full @ DIRECTIONS[said.token])).vector.astype(np.float64)
+        vectors = {"full": full, "named": named}
         for name, v in vectors.items():
             distances[name].append(np.linalg.norm(v[:3] - true[:3]) * 100)
         print(f"seed {seed}: {ep.arm} {ep.direction} {ep.magnitude * 100:.1f} cm, said {said.token} at step "
