@@ -59,6 +59,7 @@ def make_tiny_act(
     image_shape: tuple[int, int, int] | None = None,
     env_dim: int = ENV_DIM,
     seed: int = 0,
+    temporal_ensemble_coeff: float | None = None,
 ) -> Path:
     """A small, randomly initialised ACT with its processors, saved as a lerobot-train checkpoint is."""
     torch.manual_seed(seed)
@@ -72,6 +73,7 @@ def make_tiny_act(
         output_features={"action": PolicyFeature(FeatureType.ACTION, (STATE_DIM,))},
         chunk_size=chunk_size,
         n_action_steps=n_action_steps,
+        temporal_ensemble_coeff=temporal_ensemble_coeff,
         dim_model=32,
         n_heads=2,
         dim_feedforward=64,

@@ -23,7 +23,7 @@ from lerobot_orpa.feedback import (
     FeedbackError,
 )
 from lerobot_orpa.policies.act_orpa.configuration_act_orpa import ActOrpaConfig
-from lerobot_orpa.policies.act_orpa.modeling_act_orpa import ActOrpaPolicy
+from lerobot_orpa.policies.act_orpa.modeling_act_orpa import ActOrpaPolicy, read_feedback
 from lerobot_orpa.policies.act_orpa.processor_act_orpa import make_act_orpa_pre_post_processors
 from lerobot_orpa.policies.frozen_base import BasePolicyError, act_config_from_dict
 
@@ -112,6 +112,46 @@ def test_feedback_mid_chunk_corrects_the_very_next_action_without_rerunning_the_
     # Cleared again: back to the base's own action for the rest of the chunk.
     cleared = policy.select_action(pre(with_feedback(frames[3], Feedback())))
     assert torch.equal(cleared, base_chunk[:, 3])
+
+
+@pytest.fixture(scope="module")
+def ensembling_base(tmp_path_factory):
+    return make_tiny_act(tmp_path_factory.mktemp("act_te") / "act", n_action_steps=1, temporal_ensemble_coeff=0.01)
+
+
+def test_a_base_that_ensembles_its_chunks_is_followed_step_by_step(ensembling_base):
+    """Without feedback the base's temporally ensembled actions, bit for bit; with it, that action plus the
+    residual's first step, from the step the feedback arrives."""
+    cfg = orpa_config(ensembling_base, residual_clamp=[0.05])
+    policy = ActOrpaPolicy(cfg)
+    randomize_head(policy)
+    pre, post = make_act_orpa_pre_post_processors(cfg)
+    act = ACTPolicy.from_pretrained(ensembling_base)
+    act_pre, act_post = make_pre_post_processors(act.config, pretrained_path=str(ensembling_base))
+    frames = observations(15)
+    expected = run_episode(act, act_pre, act_post, frames)
+    assert not torch.equal(expected[0], expected[5])
+    for e, a in zip(expected, run_episode(policy, pre, post, frames), strict=True):
+        assert torch.equal(e, a)
+
+    fb = Feedback.directional("too_left", 0.02, arm="left")
+    policy.reset()
+    for t, frame in enumerate(frames):
+        batch = pre(with_feedback(frame, fb) if t >= 10 else frame)
+        action = policy.select_action(batch)
+        assert torch.equal(post(policy.base_action()), expected[t])
+        if t < 10:
+            assert torch.equal(action, policy.base_action())
+        else:
+            chunk = policy.base.predict_action_chunk(batch)
+            residual = policy._residual(read_feedback(batch, 1, chunk.device), chunk, policy._context_of(batch, []))
+            assert torch.allclose(action - policy.base_action(), residual[:, 0], atol=1e-5)
+            assert (action - policy.base_action()).abs().max() > 0
+
+
+def test_n_action_steps_above_one_on_an_ensembling_base_names_the_flag(ensembling_base):
+    with pytest.raises(ValueError, match=r"policy.n_action_steps=5.*temporal_ensemble_coeff"):
+        ActOrpaPolicy(orpa_config(ensembling_base, n_action_steps=5))
 
 
 def test_base_stays_frozen_and_in_eval_mode_under_train(orpa):

@@ -44,7 +44,7 @@ class Sizes:
 
 PRESETS: dict[tuple[str, bool], Sizes] = {
     # The CPU demo. act/orpa steps are the yamls' (configs/policy/act_state.yaml, act_orpa_state.yaml).
-    ("state", False): Sizes(100, (480, 640), 1000, (), 2, 600, (), 50, 2),
+    ("state", False): Sizes(100, (480, 640), 1000, (), 2, 1800, (), 50, 2),
     ("state", True): Sizes(3, (480, 640), 20, tuple(TINY_ACT), 1, 20, tuple(TINY_ORPA), 2, 1),
     # The paper's vision setting (GPU work): steps of act_vision.yaml / act_orpa_vision.yaml.
     ("vision", False): Sizes(50, (480, 640), 100_000, (), 4, 50_000, (), 50, 2),

@@ -102,6 +102,12 @@ class ActOrpaPolicy(PreTrainedPolicy):
         self._check_features(base_cfg)
         if config.n_action_steps is None:
             config.n_action_steps = base_cfg.n_action_steps
+        if base_cfg.temporal_ensemble_coeff is not None and config.n_action_steps != 1:
+            raise ValueError(
+                f"policy.n_action_steps={config.n_action_steps}, but the base ACT ensembles its chunks "
+                f"(temporal_ensemble_coeff={base_cfg.temporal_ensemble_coeff}) and so acts one step at a time; "
+                "leave policy.n_action_steps unset (or 1)"
+            )
         if not 0 < config.n_action_steps <= base_cfg.chunk_size:
             raise ValueError(
                 f"policy.n_action_steps={config.n_action_steps} must be in 1..{base_cfg.chunk_size} "
@@ -177,7 +183,7 @@ class ActOrpaPolicy(PreTrainedPolicy):
 
     def reset(self):
         self.base.reset()
-        self._chunk: Tensor | None = None  # (B, n_action_steps, A) the base's actions, normalized
+        self._chunk: Tensor | None = None  # (B, n_action_steps, A) the base's actions, normalized; (B, 1, A) ensembled
         self._context: dict[str, Tensor | list[Tensor] | None] = {}
         self._final: Tensor | None = None
         self._feedback: FeedbackBatch | None = None
@@ -231,6 +237,8 @@ class ActOrpaPolicy(PreTrainedPolicy):
         """ACT's chunk queue; feedback that changes mid-chunk re-corrects the rest of the chunk at once,
         from the chunk's own context, without re-running the base."""
         self._ensure_eval()
+        if self.base.config.temporal_ensemble_coeff is not None:
+            return self._ensembled_action(batch)
         if self._chunk is None or self._step >= self.config.n_action_steps:
             chunk, maps = self._base_chunk(batch)
             self._chunk = chunk
@@ -244,6 +252,19 @@ class ActOrpaPolicy(PreTrainedPolicy):
         action = self._final[:, self._step]
         self._step += 1
         return action
+
+    def _ensembled_action(self, batch: dict[str, Tensor]) -> Tensor:
+        """A base that ensembles its chunks (ACT's temporal_ensemble_coeff) re-plans every step: its own
+        ensembled action, plus the first step of the residual predicted on this step's chunk. The residual
+        is not ensembled, so a correction acts in full from the step its feedback arrives."""
+        chunk, maps = self._base_chunk(batch)
+        action = self.base.temporal_ensembler.update(chunk)
+        self._chunk, self._step = action[:, None], 1
+        feedback = read_feedback(batch, chunk.shape[0], chunk.device)
+        if not feedback.given.any():
+            return action
+        residual = self._residual(feedback, chunk, self._context_of(batch, maps))[:, 0]
+        return torch.where(feedback.given[:, None], action + residual, action)
 
     def base_action(self) -> Tensor:
         """The frozen base's own (normalized) action for the step select_action last returned, before the residual."""

@@ -1,0 +1,50 @@
+"""How much of its own training targets act_orpa has learned: its loss over the plain perturbed chunk's.
+
+    .venv/bin/python examples/residual_fit.py --policy <act_orpa checkpoint> [--frames 256]
+
+Runs `forward` (the training loss, dropout off) on random frames of the corrective dataset the checkpoint
+was trained on, and on the same frames with a zero residual (lerobot-train's `base_mse`). The ratio is the
+share of the perturbation's squared error left after the residual: 0 undoes every perturbation exactly.
+With discrete words the size is not given, so a residual that learned the typical size still leaves the
+size's spread: for sizes uniform in [a, b], var / E[size²] ((b - a)² / 12 over (a² + ab + b²) / 3), 1.3%
+for the 2-3 cm of configs/perturb/transfer_state.yaml. A continuous vector gives the size, so its floor is
+near 0. A ratio well above the floor says the residual is under-trained, not short of information.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import torch
+from lerobot.configs.train import TrainPipelineConfig
+from lerobot.datasets.factory import make_dataset
+from lerobot.policies.factory import make_pre_post_processors
+
+from lerobot_orpa.policies.act_orpa.modeling_act_orpa import ActOrpaPolicy
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--policy", required=True, help="a lerobot-train act_orpa folder (with train_config.json)")
+    parser.add_argument("--frames", type=int, default=256)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+
+    train_cfg = TrainPipelineConfig.from_pretrained(args.policy)
+    dataset = make_dataset(train_cfg)
+    policy = ActOrpaPolicy.from_pretrained(args.policy).eval()
+    pre, _ = make_pre_post_processors(policy.config, pretrained_path=args.policy)
+    frames = torch.randint(0, len(dataset), (args.frames,), generator=torch.Generator().manual_seed(args.seed))
+    loader = torch.utils.data.DataLoader(torch.utils.data.Subset(dataset, frames.tolist()), batch_size=32)
+    loss = base = 0.0
+    with torch.no_grad():
+        for batch in loader:
+            batch_loss, info = policy.forward(pre(batch))
+            loss += batch_loss.item()
+            base += info["base_mse"]
+    print(f"{args.policy}: loss {loss / len(loader):.3g}, plain chunk {base / len(loader):.3g}, "
+          f"ratio {loss / base:.2%} ({args.frames} frames, seed {args.seed})")
+
+
+if __name__ == "__main__":
+    main()
