@@ -6,10 +6,7 @@
 See docs/perturb.md for the flags, the frame layout and the time alignment.
 """
 
-import concurrent.futures as cf
-import multiprocessing
 import time
-from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -23,6 +20,7 @@ from lerobot_orpa.data.execution import Job, run
 from lerobot_orpa.data.perturbation import ARM_CHOICES, MODES, sample_specs, start_step
 from lerobot_orpa.data.source import IMAGE_PREFIX, DemoSource
 from lerobot_orpa.feedback import DIRECTIONS, TRANSLATIONS
+from lerobot_orpa.scripts.ordered_pool import ordered_map
 from lerobot_orpa.sim.aloha_sim import RENDER_QUALITIES
 
 
@@ -122,26 +120,6 @@ def validate(cfg: PerturbConfig) -> None:
         raise FileExistsError(f"--root={cfg.root} already exists; pass --overwrite=true to replace it or pick another --root")
 
 
-def _ordered(jobs, num_workers: int):
-    """Executions in job order; at most 2 per worker computed ahead of the writer (bounds scratch disk)."""
-    if num_workers == 0:
-        yield from map(run, jobs)
-        return
-    ctx = multiprocessing.get_context("spawn")  # no fork of a process holding torch threads / GL state
-    with cf.ProcessPoolExecutor(num_workers, mp_context=ctx) as pool:
-        pending: deque = deque()
-        jobs = iter(jobs)
-        for job in jobs:
-            pending.append(pool.submit(run, job))
-            if len(pending) >= 2 * num_workers:
-                break
-        while pending:
-            yield pending.popleft().result()
-            for job in jobs:
-                pending.append(pool.submit(run, job))
-                break
-
-
 def perturb(cfg: PerturbConfig) -> Path:
     """Write the corrective dataset at cfg.root; returns root. Raises ValueError for bad input."""
     validate(cfg)
@@ -190,7 +168,7 @@ def perturb(cfg: PerturbConfig) -> Path:
             for spec in specs
         )
         records = []
-        for spec, execution in tqdm(zip(specs, _ordered(jobs, cfg.num_workers)), total=len(specs), desc="perturb"):
+        for spec, execution in tqdm(zip(specs, ordered_map(run, jobs, cfg.num_workers)), total=len(specs), desc="perturb"):
             episode = source.episode(spec.source_episode)
             write_episode(dataset, source, episode, spec, execution, cfg.chunk_size, cameras, task,
                           cfg.perceived_env_state)

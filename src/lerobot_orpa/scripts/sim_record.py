@@ -9,7 +9,6 @@ observation.environment_state), so it can be re-simulated. See docs/sim.md.
 """
 
 import json
-import multiprocessing
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -20,6 +19,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from tqdm import tqdm
 
 from lerobot_orpa.data.staging import push, staged_root
+from lerobot_orpa.scripts.ordered_pool import ordered_map
 from lerobot_orpa.sim.aloha_sim import RENDER_QUALITIES
 from lerobot_orpa.sim.tasks import ENV_STATE_DIM, INSERTION, TASKS, TRANSFER_CUBE
 
@@ -129,21 +129,7 @@ def _simulate_star(args):
 
 
 def _episodes(cfg: SimRecordConfig, seeds: list[int]):
-    if cfg.num_workers == 0:
-        yield from (simulate(cfg, s) for s in seeds)
-        return
-    ctx = multiprocessing.get_context("spawn")  # no fork of mujoco/EGL state
-    pool = ctx.Pool(cfg.num_workers, maxtasksperchild=20)
-    try:
-        yield from pool.imap(_simulate_star, [(cfg, s) for s in seeds])
-        # Let the workers exit on their own: Pool.terminate() (what `with Pool` does) SIGTERMs them and
-        # hung once here in its handler threads after every episode had been written.
-        pool.close()
-    except BaseException:
-        pool.terminate()  # stopped early (enough demos, an error): nothing left worth waiting for
-        raise
-    finally:
-        pool.join()
+    return ordered_map(_simulate_star, [(cfg, s) for s in seeds], cfg.num_workers)
 
 
 def sim_record(cfg: SimRecordConfig) -> Path:
