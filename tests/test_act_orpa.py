@@ -338,33 +338,3 @@ def test_dataset_mode_normalizes_the_recorded_chunk_like_the_base_action(base):
     out = pre({**observations(1)[0], PERTURBED_ACTION: chunk})
     stats = act_stats()["action"]
     assert torch.allclose(out[PERTURBED_ACTION], (chunk - stats["mean"]) / stats["std"], atol=1e-5)
-
-
-def test_vector_noise_changes_only_the_sizes_a_label_gives_and_only_while_training(base):
-    from lerobot_orpa.policies.act_orpa.modeling_act_orpa import FeedbackBatch
-
-    std = [0.005, 0.005, 0.005, 0.05, 0.05, 0.05]
-    n = 4000
-    vector = torch.zeros(n, 6)
-    vector[: n // 2, 0] = -0.02  # "2 cm too left"
-    vector[n // 2 :, 5] = 0.004  # "too ccw", small enough that noise would often flip it
-    fb = FeedbackBatch(token=torch.full((n,), TOKEN_ID["too_left"]), vector=vector, arm=torch.ones(n, dtype=torch.long))
-    policy = ActOrpaPolicy(orpa_config(base, feedback_mode="continuous", feedback_vector_noise_std=std))
-    policy.train()
-    noisy = policy._noisy(fb).vector
-    assert torch.equal(noisy[vector == 0], vector[vector == 0])
-    assert (noisy * vector >= 0).all()
-    left = noisy[: n // 2, 0]
-    assert abs(left.mean().item() + 0.02) < 0.0005 and abs(left.std().item() - 0.005) < 0.0005
-    assert (noisy[n // 2 :, 5] == 0).any()
-    policy.eval()
-    assert torch.equal(policy._noisy(fb).vector, vector)
-    discrete = ActOrpaPolicy(orpa_config(base, feedback_vector_noise_std=std)).train()
-    assert torch.equal(discrete._noisy(fb).vector, vector)
-
-
-def test_vector_noise_needs_six_values_at_least_zero(base):
-    with pytest.raises(ValueError, match="feedback_vector_noise_std"):
-        ActOrpaConfig(base_policy_path=str(base), feedback_vector_noise_std=[0.01], device="cpu")
-    with pytest.raises(ValueError, match="feedback_vector_noise_std"):
-        ActOrpaConfig(base_policy_path=str(base), feedback_vector_noise_std=[-0.01] + [0.0] * 5, device="cpu")

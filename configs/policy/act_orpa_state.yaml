@@ -12,10 +12,6 @@ policy:
   use_arm: true
   base_chunk_source: dataset
   residual_clamp: [0.3]
-  # Continuous feedback only: the size an operator states is an estimate (cube transfer's simulated one:
-  # 0.41 cm off the fault on average); trained on exact sizes, the residual followed that error: 94% under
-  # action_offset against 96% with this noise (docs/results.md).
-  feedback_vector_noise_std: [0.005, 0.005, 0.005, 0.05, 0.05, 0.05]
   optimizer_lr: 3.0e-4
 batch_size: 32
 steps: 1800

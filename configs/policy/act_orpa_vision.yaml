@@ -7,7 +7,6 @@ policy:
   use_arm: true
   base_chunk_source: policy
   residual_clamp: [0.3]
-  feedback_vector_noise_std: [0.005, 0.005, 0.005, 0.05, 0.05, 0.05]  # as act_orpa_state.yaml
   optimizer_lr: 1.0e-5
 batch_size: 8
 steps: 50000

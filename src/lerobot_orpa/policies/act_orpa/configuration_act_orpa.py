@@ -26,10 +26,6 @@ class ActOrpaConfig(FrozenACTConfig):
         base on the batch (the paper's Algorithm 2); `dataset` reads the recorded perturbed chunk
         (`observation.perturbed_action`) and needs no base forward.
     feedback_vector_scale: metres / radians per unit of the encoder's input, so a 2 cm error is O(1).
-    feedback_vector_noise_std: Gaussian noise (m, m, m, rad, rad, rad) added while training to each component
-        a given vector holds. Corrective labels state the perturbation's exact size; an operator's is an
-        estimate (cube transfer's simulated one: 0.41 cm off on average), and a residual trained on exact
-        sizes follows that error instead of what the observation shows.
     n_heads: the paper's 6 heads cannot divide hidden 128; 8 can.
     """
 
@@ -42,7 +38,6 @@ class ActOrpaConfig(FrozenACTConfig):
     feedback_hidden_dim: int = 128
     feedback_output_dim: int = 64
     feedback_vector_scale: list[float] = field(default_factory=lambda: [0.05, 0.05, 0.05, 0.5, 0.5, 0.5])
-    feedback_vector_noise_std: list[float] = field(default_factory=lambda: [0.0] * 6)
 
     updater_dim: int = 128
     updater_layers: int = 2
@@ -74,11 +69,6 @@ class ActOrpaConfig(FrozenACTConfig):
             )
         if len(self.feedback_vector_scale) != 6 or min(self.feedback_vector_scale) <= 0:
             raise ValueError("policy.feedback_vector_scale needs 6 positive values (m, m, m, rad, rad, rad)")
-        if len(self.feedback_vector_noise_std) != 6 or min(self.feedback_vector_noise_std) < 0:
-            raise ValueError(
-                f"policy.feedback_vector_noise_std={self.feedback_vector_noise_std}; give 6 values >= 0 "
-                "(m, m, m, rad, rad, rad)"
-            )
 
     @property
     def base_chunk_size(self) -> int:

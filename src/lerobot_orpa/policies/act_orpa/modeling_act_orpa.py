@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import torch
 from lerobot.policies.pretrained import PreTrainedPolicy
@@ -270,16 +270,6 @@ class ActOrpaPolicy(PreTrainedPolicy):
         """The frozen base's own (normalized) action for the step select_action last returned, before the residual."""
         return self._chunk[:, self._step - 1]
 
-    def _noisy(self, feedback: FeedbackBatch) -> FeedbackBatch:
-        """The labelled vector with an estimate's error (config.feedback_vector_noise_std) on the components it
-        holds; a component never changes sign, since the word that comes with it fixes the direction."""
-        std = torch.tensor(self.config.feedback_vector_noise_std, device=feedback.vector.device)
-        if not self.training or self.config.feedback_mode == "discrete" or not std.any():
-            return feedback
-        v = feedback.vector
-        noisy = torch.where(v != 0, v + torch.randn_like(v) * std, v)
-        return replace(feedback, vector=torch.where(noisy * v < 0, torch.zeros_like(v), noisy))
-
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
         """MSE(base chunk + residual, reference chunk) in joint units, over valid steps of samples with feedback."""
         if self.config.base_chunk_source == "dataset":
@@ -304,7 +294,7 @@ class ActOrpaPolicy(PreTrainedPolicy):
             with torch.no_grad():
                 base_chunk, maps = self._base_chunk(batch)
         target = batch[ACTION]
-        feedback = self._noisy(read_feedback(batch, target.shape[0], target.device))
+        feedback = read_feedback(batch, target.shape[0], target.device)
         residual = self._residual(feedback, base_chunk, self._context_of(batch, maps))
         valid = ~batch["action_is_pad"] & feedback.given[:, None]
         n_valid = valid.sum().clamp_min(1)
