@@ -7,12 +7,15 @@ import multiprocessing
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 
+_DONE = object()
+
 
 def ordered_map(fn: Callable, items: Iterable, num_workers: int, ahead: int = 2) -> Iterator:
-    """At most `ahead` per worker in flight, so a consumer that stops early (enough demos, an error) waits
-    only for those, and no worker is killed: a SIGTERMed multiprocessing.Pool can hang in its handler
-    threads (seen here: lerobot-orpa-sim-record waiting forever on two exited workers). Spawned workers:
-    no fork of a process holding torch threads or MuJoCo / EGL state."""
+    """At most `ahead` per worker in flight (which also bounds what waits in memory or on scratch disk for
+    the writer), so a consumer that stops early (enough demos, an error) waits only for those, and no worker
+    is killed: a SIGTERMed multiprocessing.Pool can hang in its handler threads (seen here:
+    lerobot-orpa-sim-record waiting forever on two exited workers). Spawned workers: no fork of a process
+    holding torch threads or MuJoCo / EGL state."""
     if num_workers == 0:
         yield from map(fn, items)
         return
@@ -22,9 +25,9 @@ def ordered_map(fn: Callable, items: Iterable, num_workers: int, ahead: int = 2)
         try:
             while pending:
                 yield pending.popleft().result()
-                for item in items:
+                item = next(items, _DONE)
+                if item is not _DONE:
                     pending.append(pool.submit(fn, item))
-                    break
         finally:
             for future in pending:
                 future.cancel()

@@ -11,6 +11,7 @@ observation.environment_state), so it can be re-simulated. See docs/sim.md.
 import json
 import time
 from dataclasses import asdict, dataclass, field
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -124,14 +125,6 @@ def simulate(cfg: SimRecordConfig, seed: int) -> dict:
     return {"seed": seed, "object_pose": pose, "actions": actions, "frames": frames, "success": success}
 
 
-def _simulate_star(args):
-    return simulate(*args)
-
-
-def _episodes(cfg: SimRecordConfig, seeds: list[int]):
-    return ordered_map(_simulate_star, [(cfg, s) for s in seeds], cfg.num_workers)
-
-
 def sim_record(cfg: SimRecordConfig) -> Path:
     validate(cfg)
     root = Path(cfg.root)
@@ -151,7 +144,7 @@ def sim_record(cfg: SimRecordConfig) -> Path:
         )
         try:  # finalize even on failure, so lerobot's writer is closed before the staging folder goes
             bar = tqdm(total=cfg.num_episodes, desc=f"{cfg.task} demos", unit="ep")
-            for ep in _episodes(cfg, seeds):
+            for ep in ordered_map(partial(simulate, cfg), seeds, cfg.num_workers):
                 if not ep["success"]:
                     failed.append(ep["seed"])
                     continue
