@@ -62,6 +62,19 @@ def test_bad_input_names_the_flag(kwargs, flag):
         validate(PipelineConfig(**kwargs))
 
 
+def test_insertion_trains_its_own_base_and_the_flags_still_win(tmp_path):
+    ensemble = ["--policy.n_action_steps=1", "--policy.temporal_ensemble_coeff=0.01"]
+    for task, steps, ensembles in (("AlohaInsertion-v0", 4000, True), ("AlohaTransferCube-v0", 1000, False)):
+        cfg = resolve(PipelineConfig(task=task, output_dir=str(tmp_path)))
+        act = _stage(build(cfg), "act").command()
+        assert cfg.act.steps == steps and f"--steps={steps}" in act
+        assert all((flag in act) == ensembles for flag in ensemble)
+    mine = resolve(PipelineConfig(task="AlohaInsertion-v0", act=ActConfig(steps=9, args=["--policy.n_action_steps=5"])))
+    act = _stage(build(mine), "act").command()
+    assert "--steps=9" in act and act[-1] == "--policy.n_action_steps=5"  # lerobot-train: the last flag wins
+    assert resolve(PipelineConfig(task="AlohaInsertion-v0", quick=True)).act.steps == PRESETS[("state", True)].act_steps
+
+
 def test_commands_chain_each_stage_to_the_next(tmp_path):
     act = make_tiny_act(tmp_path / "my_act", chunk_size=10)
     cfg = resolve(PipelineConfig(quick=True, output_dir=str(tmp_path / "out"), act=ActConfig(path=str(act))))

@@ -51,6 +51,15 @@ PRESETS: dict[tuple[str, bool], Sizes] = {
     ("vision", True): Sizes(3, (96, 128), 10, tuple(TINY_ACT), 1, 10, tuple(TINY_ORPA), 2, 1),
 }
 
+# Where a task needs another base than cube transfer's. Insertion, state tier: 1000 steps never insert and
+# chunks grasp both objects in half the episodes; 4000 steps with ACT's temporal ensembling insert in 36%
+# (docs/results.md). act_orpa and act_ik follow an ensembling base step by step.
+TASK_SIZES: dict[tuple[str, str, bool], dict] = {
+    (INSERTION, "state", False): {
+        "act_steps": 4000, "act_args": ("--policy.n_action_steps=1", "--policy.temporal_ensemble_coeff=0.01"),
+    },
+}
+
 
 @dataclass
 class DemosConfig:
@@ -132,7 +141,7 @@ class PipelineConfig:
 
     @property
     def sizes(self) -> Sizes:
-        return PRESETS[(self.tier, self.quick)]
+        return replace(PRESETS[(self.tier, self.quick)], **TASK_SIZES.get((self.task, self.tier, self.quick), {}))
 
     @property
     def out(self) -> Path:
