@@ -52,8 +52,8 @@ PRESETS: dict[tuple[str, bool], Sizes] = {
 }
 
 # Where a task needs another base than cube transfer's. Insertion, state tier: 1000 steps never insert and
-# chunks grasp both objects in half the episodes; 4000 steps with ACT's temporal ensembling insert in 36%
-# (docs/results.md). act_orpa and act_ik follow an ensembling base step by step.
+# chunks grasp both objects in half the episodes; 4000 steps with ACT's temporal ensembling insert in 26% of
+# 200 episodes (docs/results.md). act_orpa and act_ik follow an ensembling base step by step.
 TASK_SIZES: dict[tuple[str, str, bool], dict] = {
     (INSERTION, "state", False): {
         "act_steps": 4000, "act_args": ("--policy.n_action_steps=1", "--policy.temporal_ensemble_coeff=0.01"),
