@@ -68,7 +68,8 @@ def main() -> None:
             if done:
                 break
         rows.append((seed, best, at_step, descended, closed))
-        print(f"seed {seed}: max reward {best:.0f}; right grip - peg at step 140 {np.round(descended['policy'], 0).tolist()} "
+        print(f"seed {seed}: max reward {best:.0f}; right grip - peg at step 140 "
+              f"{np.round(descended['policy'], 0).tolist()} "
               f"(demo {np.round(descended['demo'], 0).tolist()}); "
               f"right gripper closed at step {closed['policy']} (demo {closed['demo']}); " + "; ".join(
             f"{k} {np.round(v, 1).tolist()}" for k, v in at_step.items()), flush=True)

@@ -17,7 +17,8 @@ from lerobot_orpa.robots.aloha_sim import ACTION_KEYS, episode_object_pose
 pytestmark = pytest.mark.slow
 
 BIN = Path(sys.executable).parent
-ENV = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl", "WANDB_MODE": "disabled", "DISPLAY": ""}
+ENV = {  # on top of os.environ as it is when the test runs (conftest's TMPDIR)
+    "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl", "WANDB_MODE": "disabled", "DISPLAY": ""}
 EVENTS = [
     {"episode": 0, "step": 5, "token": "too_left", "magnitude": 0.02, "arm": "left"},
     {"episode": 0, "step": 12, "key": "a"},  # the same word again: one 1 cm step more
@@ -65,7 +66,8 @@ def record(tmp_path: Path, *extra: str) -> subprocess.CompletedProcess:
         "--display_data=false",
         *extra,
     ]
-    return subprocess.run(args, env=ENV, capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
+    return subprocess.run(args, env={**os.environ, **ENV}, capture_output=True, text=True, timeout=600,
+                          stdin=subprocess.DEVNULL)
 
 
 @pytest.fixture(scope="module")
@@ -127,7 +129,7 @@ def test_the_recorded_dataset_trains_act_orpa(recorded, tmp_path):
             f"--output_dir={out}", "--policy.device=cpu", "--steps=2", "--batch_size=2", "--num_workers=0",
             "--save_freq=2", "--log_freq=1",
         ],
-        env=ENV, capture_output=True, text=True, timeout=900, cwd=tmp_path,
+        env={**os.environ, **ENV}, capture_output=True, text=True, timeout=900, cwd=tmp_path,
     )
     assert proc.returncode == 0, proc.stderr[-4000:]
     assert (out / "checkpoints" / "last" / "pretrained_model" / "model.safetensors").is_file()

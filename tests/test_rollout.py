@@ -30,7 +30,8 @@ from lerobot_orpa.scripts.rollout import OrpaRolloutConfig, run_rollout
 pytestmark = pytest.mark.slow
 
 BIN = Path(sys.executable).parent
-ENV = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl", "DISPLAY": ""}
+ENV = {  # on top of os.environ as it is when the test runs (conftest's TMPDIR)
+    "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl", "DISPLAY": ""}
 CLAMP = 0.05
 FEEDBACK_STEP = 10
 
@@ -101,7 +102,7 @@ def test_too_left_changes_the_next_action_by_the_clamped_residual(checkpoints, t
     proc = subprocess.run(
         [str(BIN / "lerobot-orpa-rollout"), *rollout_args(orpa, tmp_path / "ds"),
          "--feedback.type=scripted", f"--feedback.path={events}"],
-        env=ENV, capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL,
+        env={**os.environ, **ENV}, capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL,
     )
     assert proc.returncode == 0, proc.stderr[-4000:]
     assert "acted on at step 10: 0 actions missed it" in proc.stderr
