@@ -100,6 +100,23 @@ def test_offset_trajectory_applies_from_start(kin):
         np.testing.assert_allclose(kin.fk(out[t], "left")[0] - kin.fk(traj[t], "left")[0], [-0.02, 0, 0], atol=1e-3)
 
 
+def test_offset_trajectory_holds_the_last_change_where_the_arm_cannot_reach(kin):
+    low = HOME.copy()
+    low[1] = 0.0  # reaching forward, grip point near the table
+    high = HOME.copy()
+    high[1:3] = -0.5  # reaching up: 15 cm higher is out of reach
+    traj = np.stack([low, low, high, low])
+    up = [0, 0, 0.15, 0, 0, 0]
+    with pytest.raises(KinematicsError, match="cannot reach"):
+        kin.shift_joints(high, "left", up)
+    out = kin.offset_trajectory(traj, "left", up)
+    np.testing.assert_allclose(out[2] - traj[2], out[1] - traj[1])  # held, not a jump back to no offset
+    for t in (0, 1, 3):
+        np.testing.assert_allclose(kin.fk(out[t], "left")[0] - kin.fk(traj[t], "left")[0], up[:3], atol=1e-3)
+    with pytest.raises(KinematicsError, match="cannot reach"):  # nothing to hold on the first frame
+        kin.offset_trajectory(traj, "left", up, start=2)
+
+
 def test_mjcf_layout_round_trip():
     q16 = to_mjcf_qpos(HOME)
     assert q16.shape == (16,)

@@ -12,7 +12,7 @@ import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from lerobot_orpa.data.execution import Job, run
-from lerobot_orpa.data.perturbation import EpisodeSpec, action_chunks
+from lerobot_orpa.data.perturbation import EpisodeSpec, action_chunks, sample_specs
 from lerobot_orpa.feedback import (
     ARM_ID,
     DIRECTIONS,
@@ -21,6 +21,7 @@ from lerobot_orpa.feedback import (
     FEEDBACK_VECTOR,
     GOOD,
     PERTURBED_ACTION,
+    ROTATIONS,
     TOKEN_ID,
     TRANSLATIONS,
     token_for_error,
@@ -298,6 +299,8 @@ def bad_sources(tmp_path_factory):
         (None, {"directions": ["too_sideways"]}, "--directions"),
         (None, {"magnitude_min": -0.01}, "--magnitude_min"),
         (None, {"magnitude_min": 0.05, "magnitude_max": 0.01}, "--magnitude_min=0.05 is above --magnitude_max"),
+        (None, {"rotation_magnitude_min": 0.3, "rotation_magnitude_max": 0.1}, "--rotation_magnitude_min=0.3"),
+        (None, {"rotation_magnitude_min": -0.1}, "--rotation_magnitude_min=-0.1"),
         (None, {"start_phase": "dance"}, "--start_phase='dance'"),
         (None, {"mode": "telepathy"}, "--mode"),
         (None, {"arm": "middle"}, "--arm"),
@@ -342,10 +345,24 @@ def test_cli_runs_and_reports_bad_flags(demo, tmp_path):
     bad = subprocess.run([*exe, f"--root={tmp_path / 'x'}", "--magnitude_min=-1"], env=env, capture_output=True, text=True)
     assert bad.returncode != 0 and "--magnitude_min" in bad.stderr
     ok = subprocess.run([*exe, f"--root={tmp_path / 'y'}", "--mode=kinematic", "--directions=[too_cw,tilted_up]",
-                         "--magnitude_min=0.1", "--magnitude_max=0.2"], env=env, capture_output=True, text=True)
+                         "--episodes_per_demo=3", "--good_fraction=0", "--rotation_magnitude_min=0.15",
+                         "--rotation_magnitude_max=0.3"], env=env, capture_output=True, text=True)
     assert ok.returncode == 0, ok.stderr
     assert "episodes/s" in ok.stdout
-    assert records(tmp_path / "y")[0]["word"] in ("too_cw", "tilted_up")
+    recs = records(tmp_path / "y")
+    assert {r["word"] for r in recs} <= {"too_cw", "tilted_up"} and all(0.15 <= r["magnitude"] <= 0.3 for r in recs)
+
+
+def test_rotation_words_draw_radians_from_their_own_range():
+    words = ["too_left", "too_far", "too_cw", "tilted_up"]
+    args = (30, 2, words, 0.02, 0.03, "both", "start", 0, 0.1, 3)
+    mixed, shared = sample_specs(*args, rotation_range=(0.15, 0.3)), sample_specs(*args)
+    rot = [s.magnitude for s in mixed if s.word in ROTATIONS]
+    assert rot and all(0.15 <= m <= 0.3 for m in rot)
+    assert all(0.02 <= s.magnitude <= 0.03 for s in shared if s.word != "good")
+    # the rotation range changes the rotations' sizes and nothing else that is drawn
+    same = lambda s: (s.word, s.arm, s.seed, s.magnitude if s.word not in ROTATIONS else None)  # noqa: E731
+    assert [same(s) for s in mixed] == [same(s) for s in shared]
 
 
 @pytest.mark.slow

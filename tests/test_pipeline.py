@@ -11,11 +11,13 @@ from factories import dataset_features, make_tiny_act, write_dataset
 from lerobot.configs.policies import PreTrainedConfig
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+from lerobot_orpa.feedback import DIRECTIONS
 from lerobot_orpa.pipeline.config import (
     PRESETS,
     ActConfig,
     CorrectiveConfig,
     DemosConfig,
+    OrpaConfig,
     PipelineConfig,
     resolve,
     validate,
@@ -63,7 +65,7 @@ def test_bad_input_names_the_flag(kwargs, flag):
 
 
 def test_insertion_trains_its_own_base_and_the_flags_still_win(tmp_path):
-    ensemble = ["--policy.n_action_steps=1", "--policy.temporal_ensemble_coeff=0.01"]
+    ensemble = ["--policy.n_action_steps=1", "--policy.temporal_ensemble_coeff=-0.03"]
     for task, steps, ensembles in (("AlohaInsertion-v0", 4000, True), ("AlohaTransferCube-v0", 1000, False)):
         cfg = resolve(PipelineConfig(task=task, output_dir=str(tmp_path)))
         act = _stage(build(cfg), "act").command()
@@ -79,8 +81,9 @@ def test_commands_chain_each_stage_to_the_next(tmp_path):
     act = make_tiny_act(tmp_path / "my_act", chunk_size=10)
     cfg = resolve(PipelineConfig(quick=True, output_dir=str(tmp_path / "out"), act=ActConfig(path=str(act))))
     stages = build(cfg)
-    assert [s.name for s in stages] == ["demos", "act", "corrective", "orpa_discrete", "orpa_continuous",
-                                        "act_ik_discrete", "act_ik_continuous", "benchmark"]
+    assert [s.name for s in stages] == ["demos", "act", "corrective", "corrective_rot", "orpa_discrete",
+                                        "orpa_continuous", "orpa_rot_discrete", "act_ik_discrete",
+                                        "act_ik_continuous", "benchmark"]
     demos = _stage(stages, "demos").command()
     assert f"--root={tmp_path / 'out' / 'demos'}" in demos and "--num_episodes=3" in demos
     assert _stage(stages, "act").command is None  # a given checkpoint is used, never retrained
@@ -92,6 +95,14 @@ def test_commands_chain_each_stage_to_the_next(tmp_path):
     orpa = _stage(stages, "orpa_continuous").command()
     assert f"--policy.base_policy_path={act}" in orpa and "--policy.feedback_mode=continuous" in orpa
     assert f"--dataset.root={tmp_path / 'out' / 'corrective'}" in orpa
+    rot = _stage(stages, "corrective_rot").command()  # the rotation words and sizes are its own yaml's
+    assert rot[1].endswith("configs/perturb/transfer_state_rot.yaml") and Path(rot[1][14:]).is_file()
+    assert "--episodes_per_demo=1" in rot and "--chunk_size=10" in rot
+    assert not any(a.startswith(("--directions", "--magnitude_min")) for a in rot)
+    orpa_rot = _stage(stages, "orpa_rot_discrete").command()
+    assert f"--dataset.root={tmp_path / 'out' / 'corrective_rot'}" in orpa_rot
+    assert "--dataset.repo_id=local/orpa_transfer_corrective_rot" in orpa_rot
+    assert "--policy.feedback_mode=discrete" in orpa_rot
     assert Path(orpa[1].split("=", 1)[1]).is_file()  # the yaml is found from any working directory
     bench = _stage(stages, "benchmark").command()
     bench_cfg = json.loads(Path(bench[1].split("=", 1)[1]).read_text())
@@ -99,10 +110,13 @@ def test_commands_chain_each_stage_to_the_next(tmp_path):
         "act": str(act),
         "orpa_discrete": str(tmp_path / "out/orpa_discrete/checkpoints/last/pretrained_model"),
         "orpa_continuous": str(tmp_path / "out/orpa_continuous/checkpoints/last/pretrained_model"),
+        "orpa_rot_discrete": str(tmp_path / "out/orpa_rot_discrete/checkpoints/last/pretrained_model"),
         "ik_discrete": str(tmp_path / "out/act_ik_discrete"),
         "ik_continuous": str(tmp_path / "out/act_ik_continuous"),
     }
     assert bench_cfg["conditions"] == ["action_offset"] and bench_cfg["quick"] is True
+    without = build(resolve(PipelineConfig(quick=True, output_dir=str(tmp_path / "out"), orpa=OrpaConfig(rotation=False))))
+    assert not {"corrective_rot", "orpa_rot_discrete"} & {s.name for s in without}
 
 
 def test_own_dataset_and_checkpoint_are_used_as_given(tmp_path):
@@ -173,26 +187,32 @@ def test_quick_pipeline_outputs_feed_the_next_stage(quick_run):
     corrective = LeRobotDataset("local/orpa_transfer_corrective", root=out / "corrective")
     assert corrective.features["observation.perturbed_action"]["shape"] == (50, 14)  # the base ACT's chunk
     assert "observation.feedback.token" in corrective.features
+    rot_words = {json.loads(line)["word"] for line in (out / "corrective_rot/meta/orpa_episodes.jsonl").read_text().splitlines()}
+    assert rot_words and rot_words <= {"good", *DIRECTIONS}
     types = {}
     for name in ("act/checkpoints/last/pretrained_model", "orpa_discrete/checkpoints/last/pretrained_model",
-                 "orpa_continuous/checkpoints/last/pretrained_model", "act_ik_discrete", "act_ik_continuous"):
+                 "orpa_continuous/checkpoints/last/pretrained_model", "orpa_rot_discrete/checkpoints/last/pretrained_model",
+                 "act_ik_discrete", "act_ik_continuous"):
         config = PreTrainedConfig.from_pretrained(out / name)
         types[name.split("/")[0]] = (config.type, getattr(config, "feedback_mode", None))
     assert types == {"act": ("act", None), "orpa_discrete": ("act_orpa", "discrete"),
-                     "orpa_continuous": ("act_orpa", "continuous"), "act_ik_discrete": ("act_ik", "discrete"),
+                     "orpa_continuous": ("act_orpa", "continuous"), "orpa_rot_discrete": ("act_orpa", "discrete"),
+                     "act_ik_discrete": ("act_ik", "discrete"),
                      "act_ik_continuous": ("act_ik", "continuous")}
     results = json.loads((out / "benchmark" / "results.json").read_text())
     assert {"rows", "command", "versions"} <= set(results)
-    cells = {(r["method"], r["feedback"], r["condition"]) for r in results["rows"]}
-    assert cells == {(m, f, c) for m, f in [("ACT", "none"), ("ACT+ORPA", "discrete"), ("ACT+ORPA", "continuous"),
-                                            ("ACT+IK", "discrete"), ("ACT+IK", "continuous")]
+    cells = {(r["method"], r["feedback"], r["data_type"], r["condition"]) for r in results["rows"]}
+    t, tr = "translation", "translation+rotation"
+    assert cells == {(m, f, d, c)
+                     for m, f, d in [("ACT", "none", "none"), ("ACT+ORPA", "discrete", t), ("ACT+ORPA", "continuous", t),
+                                     ("ACT+ORPA", "discrete", tr), ("ACT+IK", "discrete", t), ("ACT+IK", "continuous", t)]
                      for c in ("none", "action_offset")}
     for row in results["rows"]:
         assert CONVENTION_ROW_KEYS <= set(row) and row["n_episodes"] == 2 and 0 <= row["success_rate"] <= 1
     assert f"results: {out / 'benchmark' / 'results.json'}" in stdout
     assert "success_vs_magnitude.png" in stdout and ".mp4" in stdout
     markers = sorted(p.stem for p in (out / MARKERS).glob("*.json"))
-    assert len(markers) == 8
+    assert len(markers) == 10
 
 
 @pytest.mark.slow
@@ -200,7 +220,7 @@ def test_second_run_skips_every_stage_and_changes_nothing(quick_run, capsys):
     out, _ = quick_run
     before = _snapshot(out)
     done = pipeline(PipelineConfig(quick=True, output_dir=str(out)))
-    assert set(done.values()) == {"skipped"} and len(done) == 8
+    assert set(done.values()) == {"skipped"} and len(done) == 10
     assert _snapshot(out) == before
     assert "ACT+ORPA" in capsys.readouterr().out  # the table is printed again from table.txt
 

@@ -75,7 +75,8 @@ def run(job: Job) -> Execution:
     except KinematicsError as e:
         raise KinematicsError(
             f"corrective episode {spec.episode_index} (source episode {spec.source_episode}, {spec.word} "
-            f"{spec.magnitude:.3f} on the {spec.arm} arm): {e}; lower --magnitude_max"
+            f"{spec.magnitude:.3f} on the {spec.arm} arm): {e}; lower --magnitude_max (--rotation_magnitude_max "
+            "for a rotation word)"
         ) from e
 
 

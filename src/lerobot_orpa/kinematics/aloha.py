@@ -190,12 +190,21 @@ class AlohaKinematics:
 
         Each frame is solved from its own reference joints, not from the previous solution: near the wrist
         singularity a chained seed carries small roll/rotate drifts from frame to frame until they stick at
-        the +-pi limits, while the reference is always close to the answer and on the right branch.
+        the +-pi limits, while the reference is always close to the answer and on the right branch. A frame
+        the arm cannot reach keeps the previous frame's joint change, as the aloha_orpa env's action_offset
+        fault does (StreamShift): a 0.25 rad turn stalls the solver on single frames of a demo. The first
+        shifted frame must be reachable.
         """
         actions = np.asarray(actions, dtype=np.float64)
         if actions.ndim != 2 or actions.shape[1] != 14:
             raise KinematicsError(f"actions have shape {actions.shape}; give (T, 14) gym-aloha actions")
         out = actions.copy()
-        for t in range(max(start, 0), len(actions)):
-            out[t] = self.shift_joints(actions[t], arm, offset6)
+        first = max(start, 0)
+        for t in range(first, len(actions)):
+            try:
+                out[t] = self.shift_joints(actions[t], arm, offset6)
+            except KinematicsError:
+                if t == first:
+                    raise
+                out[t] = actions[t] + (out[t - 1] - actions[t - 1])
         return out

@@ -52,11 +52,13 @@ PRESETS: dict[tuple[str, bool], Sizes] = {
 }
 
 # Where a task needs another base than cube transfer's. Insertion, state tier: 1000 steps never insert and
-# chunks grasp both objects in half the episodes; 4000 steps with ACT's temporal ensembling insert in 26% of
-# 200 episodes (docs/results.md). act_orpa and act_ik follow an ensembling base step by step.
+# chunks grasp both objects in half the episodes; 4000 steps with ACT's temporal ensembling do. The ensemble
+# leans on the newer chunks (a negative coefficient): on 50 validation seeds the 4000-step base inserted
+# 16% at ACT's usual 0.01, 72-74% at -0.02 / -0.03 and 2% at -0.1 (docs/results.md). act_orpa and act_ik
+# follow an ensembling base step by step.
 TASK_SIZES: dict[tuple[str, str, bool], dict] = {
     (INSERTION, "state", False): {
-        "act_steps": 4000, "act_args": ("--policy.n_action_steps=1", "--policy.temporal_ensemble_coeff=0.01"),
+        "act_steps": 4000, "act_args": ("--policy.n_action_steps=1", "--policy.temporal_ensemble_coeff=-0.03"),
     },
 }
 
@@ -101,6 +103,9 @@ class CorrectiveConfig:
 @dataclass
 class OrpaConfig:
     feedback_modes: list[str] = field(default_factory=lambda: ["discrete", "continuous"])
+    # Also Table II's ACT+ORPA (T+R, discrete): a second corrective dataset that adds the rotation words
+    # (configs/perturb/<task>_<tier>_rot.yaml, else transfer_state_rot.yaml) and a discrete ORPA trained on it.
+    rotation: bool = True
     config_path: str | None = None  # default configs/policy/act_orpa_<tier>.yaml
     steps: int | None = None
     args: list[str] = field(default_factory=list)  # more lerobot-train flags

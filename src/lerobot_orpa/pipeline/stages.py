@@ -103,17 +103,33 @@ def build(cfg: PipelineConfig) -> list[Stage]:
         ],
     ))
 
+    # (stage, feedback mode, corrective dataset id, its root): one ORPA per row of Table II.
+    runs = [(f"orpa_{mode}", mode, corrective_id, corrective_root) for mode in cfg.orpa.feedback_modes]
+    if cfg.orpa.rotation:
+        rot_root, rot_id = out / "corrective_rot", f"local/orpa_{cfg.short}_corrective_rot"
+        # Its words and sizes are its yaml's; the corrective flags that size a dataset apply to both.
+        stages.append(Stage(
+            "corrective_rot", rot_root, lambda: dataset_problem(rot_root, rot_id),
+            lambda: [
+                cli("lerobot-orpa-perturb"), f"--config_path={_perturb_config(cfg, rotation=True)}",
+                *_flags(**{"source.repo_id": demos_id, "source.root": demos_root}, repo_id=rot_id, root=rot_root,
+                        task=cfg.task, episodes_per_demo=c.episodes_per_demo, seed=c.seed,
+                        num_workers=c.num_workers, chunk_size=chunk_size(act_ckpt), images=vision),
+            ],
+        ))
+        runs.append(("orpa_rot_discrete", "discrete", rot_id, rot_root))
+
     checkpoints = {"act": act_ckpt}
-    for mode in cfg.orpa.feedback_modes:
-        run_dir = out / f"orpa_{mode}"
-        checkpoints[f"orpa_{mode}"] = run_dir / PRETRAINED
+    for name, mode, data_id, data_root in runs:
+        run_dir = out / name
+        checkpoints[name] = run_dir / PRETRAINED
         stages.append(_train(
-            f"orpa_{mode}", run_dir, run_dir / PRETRAINED, cfg.orpa.steps, given=False,
-            args=lambda staging, mode=mode: [
+            name, run_dir, run_dir / PRETRAINED, cfg.orpa.steps, given=False,
+            args=lambda staging, mode=mode, data_id=data_id, data_root=data_root: [
                 cli("lerobot-train"),
                 f"--config_path={config_file(cfg.orpa.config_path, f'configs/policy/act_orpa_{cfg.tier}.yaml')}",
                 *_flags(**{"policy.base_policy_path": act_ckpt, "policy.feedback_mode": mode,
-                           "dataset.repo_id": corrective_id, "dataset.root": corrective_root,
+                           "dataset.repo_id": data_id, "dataset.root": data_root,
                            "output_dir": staging, "steps": cfg.orpa.steps, "save_freq": cfg.orpa.steps}),
                 *s.orpa_args, *cfg.orpa.args,
             ],
@@ -141,12 +157,14 @@ def build(cfg: PipelineConfig) -> list[Stage]:
     return stages
 
 
-def _perturb_config(cfg: PipelineConfig) -> str:
-    """The task's perturb flags if the project has them, else the reference ones (cube transfer, state tier)."""
-    if cfg.corrective.config_path:
+def _perturb_config(cfg: PipelineConfig, rotation: bool = False) -> str:
+    """The task's perturb flags if the project has them, else the reference ones (cube transfer, state tier);
+    `_rot` ones for the translation+rotation data. --corrective.config_path replaces the translation ones."""
+    suffix = "_rot" if rotation else ""
+    if cfg.corrective.config_path and not rotation:
         return config_file(cfg.corrective.config_path, "")
-    own = REPO_ROOT / f"configs/perturb/{cfg.short}_{cfg.tier}.yaml"
-    return str(own if own.exists() else REPO_ROOT / "configs/perturb/transfer_state.yaml")
+    own = REPO_ROOT / f"configs/perturb/{cfg.short}_{cfg.tier}{suffix}.yaml"
+    return str(own if own.exists() else REPO_ROOT / f"configs/perturb/transfer_state{suffix}.yaml")
 
 
 def _vision_inputs(height: int, width: int) -> list[str]:

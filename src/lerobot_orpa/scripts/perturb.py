@@ -40,6 +40,9 @@ class PerturbConfig:
     # Offset size, uniform in [min, max]: metres for translations, radians for rotations.
     magnitude_min: float = 0.02
     magnitude_max: float = 0.05
+    # Radians for rotation words, so one dataset can mix centimetres and tenths of a radian; unset = the above.
+    rotation_magnitude_min: float | None = None
+    rotation_magnitude_max: float | None = None
     arm: str = "both"  # left | right | both (a random arm per episode)
     start_phase: str = "start"  # "start" or a phase name of lerobot_orpa.sim.PHASES[task]
     good_fraction: float = 0.1  # share of unperturbed episodes, labelled `good`
@@ -88,6 +91,12 @@ def validate(cfg: PerturbConfig) -> None:
         )
     if cfg.magnitude_min > cfg.magnitude_max:
         raise ValueError(f"--magnitude_min={cfg.magnitude_min} is above --magnitude_max={cfg.magnitude_max}; swap them")
+    rot_min, rot_max = rotation_range(cfg)
+    if rot_min < 0 or rot_min > rot_max:
+        raise ValueError(
+            f"--rotation_magnitude_min={rot_min} / --rotation_magnitude_max={rot_max} (radians) need "
+            "0 <= min <= max; leave both unset to use --magnitude_min/max"
+        )
     if cfg.arm not in ARM_CHOICES:
         raise ValueError(f"unknown --arm={cfg.arm!r}; use one of {list(ARM_CHOICES)}")
     if not 0.0 <= cfg.good_fraction <= 1.0:
@@ -120,6 +129,13 @@ def validate(cfg: PerturbConfig) -> None:
         raise FileExistsError(f"--root={cfg.root} already exists; pass --overwrite=true to replace it or pick another --root")
 
 
+def rotation_range(cfg: PerturbConfig) -> tuple[float, float]:
+    """The radians rotation words draw from: their own flags, each falling back to the shared range."""
+    lo = cfg.magnitude_min if cfg.rotation_magnitude_min is None else cfg.rotation_magnitude_min
+    hi = cfg.magnitude_max if cfg.rotation_magnitude_max is None else cfg.rotation_magnitude_max
+    return lo, hi
+
+
 def perturb(cfg: PerturbConfig) -> Path:
     """Write the corrective dataset at cfg.root; returns root. Raises ValueError for bad input."""
     validate(cfg)
@@ -131,7 +147,7 @@ def perturb(cfg: PerturbConfig) -> Path:
     specs = sample_specs(
         source.num_episodes, cfg.episodes_per_demo, cfg.directions, cfg.magnitude_min, cfg.magnitude_max,
         cfg.arm, cfg.start_phase, first, cfg.good_fraction, cfg.seed, cfg.mode, cfg.action_only_fraction,
-        cfg.execution_fraction,
+        cfg.execution_fraction, rotation_range(cfg),
     )
     cameras = source.camera_keys if cfg.images else []
     sizes = {camera_size(source, key) for key in cameras}
