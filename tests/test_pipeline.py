@@ -236,6 +236,7 @@ def test_vision_tier_quick_runs_end_to_end(tmp_path):
     assert demos.features["observation.images.top"]["shape"] == (height, width, 3)
     act = PreTrainedConfig.from_pretrained(out / "act/checkpoints/last/pretrained_model")
     assert set(act.input_features) == {"observation.state", "observation.images.top"}  # no object pose
-    assert "observation.images.top" in LeRobotDataset("local/orpa_transfer_corrective", root=out / "corrective").features
+    for name in ("corrective", "corrective_rot"):
+        assert "observation.images.top" in LeRobotDataset(f"local/orpa_transfer_{name}", root=out / name).features
     rows = json.loads((out / "benchmark" / "results.json").read_text())["rows"]
-    assert len(rows) == 10 and {r["tier"] for r in rows} == {"vision"}
+    assert len(rows) == 12 and {r["tier"] for r in rows} == {"vision"}  # 6 methods x (none, action_offset)
