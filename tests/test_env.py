@@ -200,6 +200,23 @@ def test_continuous_operator_gives_the_word_with_its_size_or_the_whole_error(vec
         OperatorConfig(vector="loud")
 
 
+def test_a_physics_blow_up_ends_the_episode_as_a_failure():
+    """MuJoCo's PhysicsError ends that episode (a failure, on its last valid observation), not the run."""
+    env = make("action_offset", directions=["too_cw"], arm="right", rotation_magnitude_min=0.15,
+               rotation_magnitude_max=0.3)
+    obs, _ = env.reset(seed=3)
+    action = scripted_trajectory(TRANSFER, env.episode.object_pose)[0]
+    obs, *_ = env.step(action)
+    env._sim.physics.data.qvel[8] = 1e12  # what a ~3 rad joint-target flip at 50 Hz did to the right waist
+    after, reward, terminated, truncated, info = env.step(action)
+    assert (terminated, truncated, reward, info["is_success"], info["physics_error"]) == (True, False, 0.0, False, True)
+    np.testing.assert_array_equal(after["agent_pos"], obs["agent_pos"])
+    assert env.render().shape == (48, 64, 3)
+    obs, info = env.reset(seed=3)
+    assert np.isfinite(obs["agent_pos"]).all() and not info["physics_error"]
+    assert not env.step(action)[4]["physics_error"]
+
+
 def test_render_overlays_the_feedback():
     env = make("action_offset", directions=["too_left"], arm="right")
     env.reset(seed=1)

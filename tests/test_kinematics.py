@@ -156,3 +156,32 @@ def test_agrees_with_sim_gripper_pose(kin):
             sim_pos, sim_quat = sim.gripper_pose(arm)
             np.testing.assert_allclose(pos, sim_pos, atol=1e-4)
             assert quat_angle(quat, sim_quat) < 1e-3
+
+
+def test_stream_shift_crosses_the_wrist_branches_at_a_bounded_rate():
+    """Benchmark seed 100124's fault (0.157 rad too_cw, right arm) on its scripted cube demo: the solves flip
+    between the two wrist solutions (~3 rad apart), the executed change never moves faster than the cap."""
+    from lerobot_orpa.benchmark.config import BenchmarkConfig
+    from lerobot_orpa.envs.failure import FailureConfig, draw_episode
+    from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES, StreamShift
+    from lerobot_orpa.sim import scripted_trajectory
+
+    bench = BenchmarkConfig()
+    failure = FailureConfig(
+        condition="action_offset", directions=[*bench.directions, *bench.rotation_directions],
+        magnitude_min=bench.magnitude_min, magnitude_max=bench.magnitude_max,
+        rotation_magnitude_min=bench.rotation_magnitude_min, rotation_magnitude_max=bench.rotation_magnitude_max,
+        arm=bench.arm, seed=bench.failure_seed,
+    )
+    ep = draw_episode(failure, "AlohaTransferCube-v0", 100124)  # the T+R benchmark cell's draw
+    assert (ep.direction, ep.arm, round(ep.magnitude, 3)) == ("too_cw", "right", 0.157)
+    shift = StreamShift(AlohaKinematics(*SHIFT_TOLERANCES), ep.arm, ep.offset)
+    targets, deltas = [], []
+    for action in scripted_trajectory("AlohaTransferCube-v0", ep.object_pose)[:120]:
+        deltas.append(shift.delta(action).copy())
+        targets.append(shift._target.copy())
+    target_steps = np.abs(np.diff(targets, axis=0)).max()
+    delta_steps = np.abs(np.diff(deltas, axis=0)).max()
+    assert target_steps > 2.0, "the demo no longer crosses the wrist branches; pick a seed that does"
+    assert delta_steps <= StreamShift.MAX_RATE_RAD + 1e-9
+    np.testing.assert_allclose(deltas[-1], targets[-1], atol=1e-9)  # caught up once the solves settle

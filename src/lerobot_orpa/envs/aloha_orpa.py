@@ -11,6 +11,7 @@ right gripper still holds it (info["cube_held_by_left"] gives the strict check o
 from __future__ import annotations
 
 import hashlib
+import logging
 import os
 import tempfile
 from pathlib import Path
@@ -18,6 +19,7 @@ from pathlib import Path
 import cv2
 import gymnasium as gym
 import numpy as np
+from dm_control.rl.control import PhysicsError
 from gymnasium import spaces
 
 from lerobot_orpa.envs.configuration_aloha_orpa import OBS_TYPES
@@ -90,6 +92,7 @@ class AlohaOrpaGymEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, (14,), np.float32)  # gym-aloha's (joint targets exceed it)
         self.episode = None
         self._frame = None
+        self._obs = None  # the last observation, returned again if the physics blows up
 
     @property
     def task_description(self) -> str:
@@ -150,12 +153,18 @@ class AlohaOrpaGymEnv(gym.Env):
             self._execute = ActionOffset(self._kinematics, ep.arm, ep.offset)
         reference, grasp = self._reference(ep) if ep.condition != "none" else (None, 0)
         self.operator.reset(ep.arm, reference, grasp, np.random.default_rng([self.failure.seed, episode_seed, 1]))
+        self._seed = episode_seed
         return self._observation(), self._info()
 
     def step(self, action):
         action = np.asarray(action, dtype=np.float64).reshape(14)
         executed = self._execute(action) if self._execute is not None else action
-        self._sim.step(executed)
+        try:
+            self._sim.step(executed)
+        except PhysicsError as err:
+            # One lost episode, not a lost benchmark: it ends as a failure on its last valid observation.
+            logging.warning("aloha_orpa seed %d step %d: %s; the episode ends as a failure", self._seed, self._t, err)
+            return self._obs, 0.0, True, False, self._info(physics_error=True)
         self._t += 1
         self.operator.observe(self._t, *self._sim.gripper_pose(self.episode.arm))
         reward = self._sim.reward()
@@ -178,11 +187,13 @@ class AlohaOrpaGymEnv(gym.Env):
         else:
             self._frame = self._sim.render()["top"]
             obs["pixels"] = {"top": self._frame}
+        self._obs = obs
         return obs
 
-    def _info(self, success: bool = False) -> dict:
+    def _info(self, success: bool = False, physics_error: bool = False) -> dict:
         info = {
             "is_success": bool(success),
+            "physics_error": physics_error,
             "feedback_token": TOKEN_ID[self.operator.feedback.token],
             "n_feedback": self.operator.n_feedback,
             "failure_direction": self.episode.direction,

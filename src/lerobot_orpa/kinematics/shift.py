@@ -22,10 +22,16 @@ class StreamShift:
     the last change is kept, so the offset stays smooth instead of jumping. Measured on the scripted cube demo
     of seed 100000 (right arm, 400 steps): a 2.5 cm `x` or 3 cm `y` offset stays within 1.7 mm with 70 solves
     instead of 400; a 0.3 rad yaw within 3.4 mm with 173.
+
+    After the first solve the change moves toward each new one by at most MAX_RATE_RAD per step, as a
+    velocity-limited servo would. Near the wrist singularity a turn has two solutions (forearm roll and wrist
+    rotate ~3 rad apart) and solves from nearby actions land on either: a 0.16 rad `too_cw` of the right arm
+    flipped between them on consecutive steps and MuJoCo's physics blew up (mjWARN_BADQACC).
     """
 
     RESOLVE_RAD = 0.03
     ROTATION_RESOLVE_RAD = 0.01
+    MAX_RATE_RAD = 0.1
 
     def __init__(self, kinematics, arm: str, offset, resolve_rad: float | None = None):
         """resolve_rad: joint motion that triggers a new solve (default by offset kind); math.inf solves once,
@@ -37,14 +43,18 @@ class StreamShift:
         self._resolve = default if resolve_rad is None else resolve_rad
         self._solved_for: np.ndarray | None = None
         self._delta = np.zeros(14)
+        self._target = np.zeros(14)  # the latest solve's change, which _delta moves toward
 
     def delta(self, action) -> np.ndarray:
         """(14,) joint change for this action (zeros for the other arm and both grippers)."""
         action = np.asarray(action, dtype=np.float64)
         if self._solved_for is None or np.abs(action[self._joints] - self._solved_for[self._joints]).max() >= self._resolve:
             try:
-                self._delta = self.kinematics.shift_joints(action, self.arm, self.offset) - action
+                self._target = self.kinematics.shift_joints(action, self.arm, self.offset) - action
+                if self._solved_for is None:
+                    self._delta = self._target
             except KinematicsError:
                 pass
             self._solved_for = action
+        self._delta = self._delta + np.clip(self._target - self._delta, -self.MAX_RATE_RAD, self.MAX_RATE_RAD)
         return self._delta
