@@ -1,7 +1,7 @@
 """The most a correction that only undoes the fault can reach: an oracle that knows the fault exactly.
 
     MUJOCO_GL=egl .venv/bin/python examples/oracle_correction.py --policy <ACT checkpoint> \
-        [--episodes 50] [--earlier 0] [--scale 1.0] [--n_action_steps 50] [--sight_steps 25] [--takeover]
+        [--episodes 50] [--earlier 0] [--scale 1.0] [--n_action_steps 50] [--sight_steps 25] [--takeover] [--rotations]
 
 Under `action_offset`, from `--earlier` steps before the simulated operator's moment, every action of the
 policy is shifted by `-scale` times the true fault through the same IK as the fault (envs.ActionOffset), so
@@ -11,8 +11,9 @@ base's own response to the states the fault led it to before the moment (ACT cop
 next chunks). `--earlier` large (e.g. 1000) removes the fault from the first step; `--sight_steps 0` puts the
 moment at the grasp (see envs.operator). `--takeover` makes the faulty arm replay the scripted demo of the
 episode's object pose from the moment instead (the fault cancelled too): what a residual that brings the arm
-back onto the demo could reach. Seeds 100000 upward, the benchmark's; one line per episode (arm, word, size,
-success), then the counts per arm.
+back onto the demo could reach. `--rotations` draws the faults of the benchmark's T+R cell (its translation
+and rotation words and sizes) instead of its translation ones. Seeds 100000 upward, the benchmark's; one line
+per episode (arm, word, size, success), then the counts per arm.
 """
 
 from __future__ import annotations
@@ -22,9 +23,11 @@ from collections import Counter
 
 from _policy import action, load
 
+from lerobot_orpa.benchmark.config import BenchmarkConfig
 from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
 from lerobot_orpa.envs.failure import ActionOffset, FailureConfig
 from lerobot_orpa.envs.operator import OperatorConfig
+from lerobot_orpa.feedback import ROTATIONS
 from lerobot_orpa.kinematics import AlohaKinematics
 from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES
 from lerobot_orpa.sim.scripted import scripted_trajectory
@@ -42,11 +45,19 @@ def main() -> None:
     parser.add_argument("--n_action_steps", type=int, default=None, help="the policy's, unless given")
     parser.add_argument("--takeover", action="store_true",
                         help="the faulty arm replays the scripted demo (fault cancelled) instead of the policy")
+    parser.add_argument("--rotations", action="store_true", help="the T+R cell's faults (rotation words too)")
     args = parser.parse_args()
 
     policy, pre, post = load(args.policy, args.n_action_steps)
     operator = OperatorConfig(lead_steps=args.lead_steps, sight_steps=args.sight_steps)
-    env = AlohaOrpaGymEnv(failure=FailureConfig(condition="action_offset"), operator=operator, render_mode=None)
+    bench = BenchmarkConfig()
+    words = [*bench.directions, *(bench.rotation_directions if args.rotations else ())]
+    failure = FailureConfig(
+        condition="action_offset", directions=words, magnitude_min=bench.magnitude_min,
+        magnitude_max=bench.magnitude_max, rotation_magnitude_min=bench.rotation_magnitude_min,
+        rotation_magnitude_max=bench.rotation_magnitude_max, arm=bench.arm, seed=bench.failure_seed,
+    )
+    env = AlohaOrpaGymEnv(failure=failure, operator=operator, render_mode=None)
     kinematics = AlohaKinematics(*SHIFT_TOLERANCES)
     counts = Counter()
     for seed in range(args.seed, args.seed + args.episodes):
@@ -66,7 +77,8 @@ def main() -> None:
             if success:
                 break
         counts[ep.arm, success] += 1
-        print(seed, ep.arm, ep.direction, f"{ep.magnitude * 100:.1f} cm", "success" if success else "failure")
+        size = f"{ep.magnitude:.3f} rad" if ep.direction in ROTATIONS else f"{ep.magnitude * 100:.1f} cm"
+        print(seed, ep.arm, ep.direction, size, "success" if success else "failure")
     total = sum(n for (_, s), n in counts.items() if s)
     print(f"earlier={args.earlier} scale={args.scale}: {total}/{args.episodes}; "
           + ", ".join(f"{arm} {counts[arm, True]}/{counts[arm, True] + counts[arm, False]}" for arm in ("left", "right")))

@@ -185,3 +185,7 @@ def test_stream_shift_crosses_the_wrist_branches_at_a_bounded_rate():
     assert target_steps > 2.0, "the demo no longer crosses the wrist branches; pick a seed that does"
     assert delta_steps <= StreamShift.MAX_RATE_RAD + 1e-9
     np.testing.assert_allclose(deltas[-1], targets[-1], atol=1e-9)  # caught up once the solves settle
+    # corrective data shifts a demo the same way, solved at every frame
+    demo = scripted_trajectory("AlohaTransferCube-v0", ep.object_pose)[:120]
+    change = shift.kinematics.offset_trajectory(demo, ep.arm, ep.offset) - demo
+    assert np.abs(np.diff(change, axis=0)).max() <= StreamShift.MAX_RATE_RAD + 1e-9

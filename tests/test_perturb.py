@@ -356,7 +356,7 @@ def test_cli_runs_and_reports_bad_flags(demo, tmp_path):
 def test_rotation_words_draw_radians_from_their_own_range():
     words = ["too_left", "too_far", "too_cw", "tilted_up"]
     args = (30, 2, words, 0.02, 0.03, "both", "start", 0, 0.1, 3)
-    mixed, shared = sample_specs(*args, rotation_range=(0.15, 0.3)), sample_specs(*args)
+    mixed, shared = sample_specs(*args, rotation_min=0.15, rotation_max=0.3), sample_specs(*args)
     rot = [s.magnitude for s in mixed if s.word in ROTATIONS]
     assert rot and all(0.15 <= m <= 0.3 for m in rot)
     assert all(0.02 <= s.magnitude <= 0.03 for s in shared if s.word != "good")

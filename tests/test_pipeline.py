@@ -11,7 +11,7 @@ from factories import dataset_features, make_tiny_act, write_dataset
 from lerobot.configs.policies import PreTrainedConfig
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-from lerobot_orpa.feedback import DIRECTIONS
+from lerobot_orpa.feedback import DIRECTIONS, ROTATIONS, TRANSLATIONS
 from lerobot_orpa.pipeline.config import (
     PRESETS,
     ActConfig,
@@ -95,14 +95,19 @@ def test_commands_chain_each_stage_to_the_next(tmp_path):
     orpa = _stage(stages, "orpa_continuous").command()
     assert f"--policy.base_policy_path={act}" in orpa and "--policy.feedback_mode=continuous" in orpa
     assert f"--dataset.root={tmp_path / 'out' / 'corrective'}" in orpa
-    rot = _stage(stages, "corrective_rot").command()  # the rotation words and sizes are its own yaml's
-    assert rot[1].endswith("configs/perturb/transfer_state_rot.yaml") and Path(rot[1][14:]).is_file()
-    assert "--episodes_per_demo=1" in rot and "--chunk_size=10" in rot
-    assert not any(a.startswith(("--directions", "--magnitude_min")) for a in rot)
+    rot = _stage(stages, "corrective_rot").command()  # the translation data's flags + the rotation words
+    assert rot[1] == corrective[1] and "--episodes_per_demo=1" in rot and "--chunk_size=10" in rot
+    assert f"--directions=[{','.join([*TRANSLATIONS, *ROTATIONS])}]" in rot
+    assert "--rotation_magnitude_min=0.15" in rot and "--rotation_magnitude_max=0.3" in rot
+    own = CorrectiveConfig(directions=["too_left", "too_cw"], magnitude_max=0.04)
+    own_cfg = PipelineConfig(quick=True, output_dir=str(tmp_path / "out"), act=ActConfig(path=str(act)), corrective=own)
+    words = _stage(build(resolve(own_cfg)), "corrective_rot").command()
+    assert "--directions=[too_left,too_cw,too_ccw,tilted_up,tilted_down]" in words and "--magnitude_max=0.04" in words
     orpa_rot = _stage(stages, "orpa_rot_discrete").command()
     assert f"--dataset.root={tmp_path / 'out' / 'corrective_rot'}" in orpa_rot
     assert "--dataset.repo_id=local/orpa_transfer_corrective_rot" in orpa_rot
     assert "--policy.feedback_mode=discrete" in orpa_rot
+    assert "--policy.residual_clamp=[3.2]" in orpa_rot and not any("residual_clamp" in a for a in orpa)
     assert Path(orpa[1].split("=", 1)[1]).is_file()  # the yaml is found from any working directory
     bench = _stage(stages, "benchmark").command()
     bench_cfg = json.loads(Path(bench[1].split("=", 1)[1]).read_text())

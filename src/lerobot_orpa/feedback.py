@@ -62,6 +62,14 @@ DIRECTIONS: dict[str, np.ndarray] = {
 TRANSLATIONS = ("too_left", "too_right", "too_far", "too_close", "too_high", "too_low")
 ROTATIONS = ("too_cw", "too_ccw", "tilted_up", "tilted_down")
 
+
+def rotation_range(magnitude_min: float, magnitude_max: float, rotation_min: float | None,
+                   rotation_max: float | None) -> tuple[float, float]:
+    """The radians rotation words are drawn from: their own bounds where given, else the shared (translation)
+    range, so one config can mix cm and rad or give one range to all words."""
+    return (magnitude_min if rotation_min is None else rotation_min,
+            magnitude_max if rotation_max is None else rotation_max)
+
 # Features to add to LeRobotDataset.create(features=...).
 DATASET_FEATURES = {
     FEEDBACK_TOKEN: {"dtype": "int64", "shape": (1,), "names": None},

@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass
 import mink
 import numpy as np
 
-from lerobot_orpa.feedback import DIRECTIONS, ROTATIONS, Feedback
+from lerobot_orpa.feedback import DIRECTIONS, ROTATIONS, Feedback, rotation_range
 from lerobot_orpa.kinematics import rotation_from_rpy
 from lerobot_orpa.sim import INSERTION, PHASES
 
@@ -90,18 +90,20 @@ def sample_specs(
     mode: str = "resim",
     action_only_fraction: float = 0.0,
     execution_fraction: float = 0.0,
-    rotation_range: tuple[float, float] | None = None,
+    rotation_min: float | None = None,
+    rotation_max: float | None = None,
 ) -> list[EpisodeSpec]:
     """episodes_per_demo corrective episodes per demo; round(good_fraction * n) of them `good`.
 
-    Rotation words draw their radians from rotation_range (default: the magnitude range), translation
-    words their metres from [magnitude_min, magnitude_max].
+    Translation words draw their metres from [magnitude_min, magnitude_max], rotation words their radians
+    from feedback.rotation_range (rotation_min/max, each defaulting to the translation bound).
 
     With mode resim, round(action_only_fraction * perturbed) of the perturbed episodes are made the
     kinematic way (action perturbation only: observations stay the demo's); round(execution_fraction *
     perturbed) are execution errors (EpisodeSpec.execution). Each share is drawn from its own stream, so
     every other draw is the same as without it.
     """
+    rotations = rotation_range(magnitude_min, magnitude_max, rotation_min, rotation_max)
     rng = np.random.default_rng(seed)
     n = num_source_episodes * episodes_per_demo
     good = set(rng.permutation(n)[: round(good_fraction * n)].tolist())
@@ -113,7 +115,7 @@ def sample_specs(
     specs = []
     for i in range(n):
         word = "good" if i in good else str(rng.choice(directions))
-        low, high = rotation_range if rotation_range is not None and word in ROTATIONS else (magnitude_min, magnitude_max)
+        low, high = rotations if word in ROTATIONS else (magnitude_min, magnitude_max)
         magnitude = 0.0 if i in good else float(rng.uniform(low, high))
         side = str(rng.choice(("left", "right"))) if arm == "both" else arm
         side = "both" if i in good else side  # `good` names no arm

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lerobot_orpa.feedback import DIRECTIONS, TRANSLATIONS
+from lerobot_orpa.feedback import DIRECTIONS, TRANSLATIONS, rotation_range
 
 CONDITIONS = ("none", "action_offset", "perception_offset", "object_shift")
 FAILURE_ARMS = ("left", "right", "any")
@@ -78,9 +78,8 @@ class FailureConfig:
 
     @property
     def rotation_range(self) -> tuple[float, float]:
-        lo = self.magnitude_min if self.rotation_magnitude_min is None else self.rotation_magnitude_min
-        hi = self.magnitude_max if self.rotation_magnitude_max is None else self.rotation_magnitude_max
-        return lo, hi
+        return rotation_range(self.magnitude_min, self.magnitude_max, self.rotation_magnitude_min,
+                              self.rotation_magnitude_max)
 
 
 @dataclass

@@ -190,21 +190,22 @@ class AlohaKinematics:
 
         Each frame is solved from its own reference joints, not from the previous solution: near the wrist
         singularity a chained seed carries small roll/rotate drifts from frame to frame until they stick at
-        the +-pi limits, while the reference is always close to the answer and on the right branch. A frame
-        the arm cannot reach keeps the previous frame's joint change, as the aloha_orpa env's action_offset
-        fault does (StreamShift): a 0.25 rad turn stalls the solver on single frames of a demo. The first
-        shifted frame must be reachable.
+        the +-pi limits, while the reference is always close to the answer. The change is the aloha_orpa
+        env's action_offset fault's (StreamShift, solved at every frame): a frame the arm cannot reach keeps
+        the previous change (a 0.25 rad turn stalls the solver on single frames of a demo), and where a turn's
+        solves flip between the two wrist branches the change crosses over at StreamShift.MAX_RATE_RAD a
+        frame. The first shifted frame must be reachable.
         """
+        from lerobot_orpa.kinematics.shift import StreamShift
+
         actions = np.asarray(actions, dtype=np.float64)
         if actions.ndim != 2 or actions.shape[1] != 14:
             raise KinematicsError(f"actions have shape {actions.shape}; give (T, 14) gym-aloha actions")
         out = actions.copy()
         first = max(start, 0)
+        if first < len(actions):
+            self.shift_joints(actions[first], arm, offset6)  # raises: there is no earlier change to keep
+        shift = StreamShift(self, arm, offset6, resolve_rad=0.0)
         for t in range(first, len(actions)):
-            try:
-                out[t] = self.shift_joints(actions[t], arm, offset6)
-            except KinematicsError:
-                if t == first:
-                    raise
-                out[t] = actions[t] + (out[t - 1] - actions[t - 1])
+            out[t] = actions[t] + shift.delta(actions[t])
         return out

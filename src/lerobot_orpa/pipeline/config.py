@@ -81,6 +81,12 @@ class ActConfig:
     args: list[str] = field(default_factory=list)  # more lerobot-train flags, e.g. '[--policy.dim_model=128]'
 
 
+# The T+R ORPA's largest residual per joint (radians). Undoing a 0.15-0.3 rad turn takes forearm roll and
+# wrist rotate changes of up to 2.6 rad (corrective_rot data); act_orpa's default 0.3 capped every rotation
+# episode's target and the T+R ORPA corrected 4 of 101 rotation faults (docs/results.md, session 11).
+ROTATION_RESIDUAL_CLAMP = 3.2
+
+
 @dataclass
 class CorrectiveConfig:
     """Flags left unset come from config_path (the project's perturb flags), then from lerobot-orpa-perturb."""
@@ -103,8 +109,8 @@ class CorrectiveConfig:
 @dataclass
 class OrpaConfig:
     feedback_modes: list[str] = field(default_factory=lambda: ["discrete", "continuous"])
-    # Also Table II's ACT+ORPA (T+R, discrete): a second corrective dataset that adds the rotation words
-    # (configs/perturb/<task>_<tier>_rot.yaml, else transfer_state_rot.yaml) and a discrete ORPA trained on it.
+    # Also Table II's ACT+ORPA (T+R, discrete): a second corrective dataset, made with the --corrective.* flags
+    # plus the four rotation words at the benchmark's rotation sizes, and a discrete ORPA trained on it.
     rotation: bool = True
     config_path: str | None = None  # default configs/policy/act_orpa_<tier>.yaml
     steps: int | None = None

@@ -8,12 +8,14 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from lerobot_orpa.benchmark.config import BenchmarkConfig as TableConfig
+from lerobot_orpa.feedback import ROTATIONS, TRANSLATIONS
 from lerobot_orpa.pipeline.checks import (
     checkpoint_problem,
     dataset_problem,
     results_problem,
 )
-from lerobot_orpa.pipeline.config import REPO_ROOT, PipelineConfig, config_file
+from lerobot_orpa.pipeline.config import REPO_ROOT, ROTATION_RESIDUAL_CLAMP, PipelineConfig, config_file
 
 PRETRAINED = Path("checkpoints") / "last" / "pretrained_model"
 @dataclass
@@ -90,48 +92,51 @@ def build(cfg: PipelineConfig) -> list[Stage]:
     corrective_root = Path(cfg.corrective.root) if cfg.corrective.root else out / "corrective"
     corrective_id = cfg.corrective.repo_id or f"local/orpa_{cfg.short}_corrective"
     c = cfg.corrective
+
+    def perturb(repo_id: str, root: Path, **words) -> list[str]:
+        return [
+            cli("lerobot-orpa-perturb"), f"--config_path={_perturb_config(cfg)}",
+            *_flags(**{"source.repo_id": demos_id, "source.root": demos_root}, repo_id=repo_id, root=root,
+                    task=cfg.task, mode=c.mode, magnitude_min=c.magnitude_min, magnitude_max=c.magnitude_max,
+                    arm=c.arm, good_fraction=c.good_fraction, episodes_per_demo=c.episodes_per_demo, seed=c.seed,
+                    num_workers=c.num_workers, chunk_size=chunk_size(act_ckpt), images=vision,
+                    **{"directions": c.directions, **words}),
+            *c.args,
+        ]
+
     stages.append(Stage(
         "corrective", corrective_root, lambda: dataset_problem(corrective_root, corrective_id),
-        None if c.root else lambda: [
-            cli("lerobot-orpa-perturb"), f"--config_path={_perturb_config(cfg)}",
-            *_flags(**{"source.repo_id": demos_id, "source.root": demos_root}, repo_id=corrective_id,
-                    root=corrective_root, task=cfg.task, mode=c.mode, directions=c.directions,
-                    magnitude_min=c.magnitude_min, magnitude_max=c.magnitude_max, arm=c.arm,
-                    good_fraction=c.good_fraction, episodes_per_demo=c.episodes_per_demo, seed=c.seed,
-                    num_workers=c.num_workers, chunk_size=chunk_size(act_ckpt), images=vision),
-            *c.args,
-        ],
+        None if c.root else lambda: perturb(corrective_id, corrective_root),
     ))
 
-    # (stage, feedback mode, corrective dataset id, its root): one ORPA per row of Table II.
-    runs = [(f"orpa_{mode}", mode, corrective_id, corrective_root) for mode in cfg.orpa.feedback_modes]
+    # (stage, feedback mode, corrective dataset id, its root, extra flags): one ORPA per row of Table II.
+    runs = [(f"orpa_{mode}", mode, corrective_id, corrective_root, []) for mode in cfg.orpa.feedback_modes]
     if cfg.orpa.rotation:
         rot_root, rot_id = out / "corrective_rot", f"local/orpa_{cfg.short}_corrective_rot"
-        # Its words and sizes are its yaml's; the corrective flags that size a dataset apply to both.
+        # The translation data's flags, plus the rotation words at the sizes the benchmark turns a gripper by.
+        words = [*(c.directions or TRANSLATIONS), *(w for w in ROTATIONS if w not in (c.directions or ()))]
         stages.append(Stage(
             "corrective_rot", rot_root, lambda: dataset_problem(rot_root, rot_id),
-            lambda: [
-                cli("lerobot-orpa-perturb"), f"--config_path={_perturb_config(cfg, rotation=True)}",
-                *_flags(**{"source.repo_id": demos_id, "source.root": demos_root}, repo_id=rot_id, root=rot_root,
-                        task=cfg.task, episodes_per_demo=c.episodes_per_demo, seed=c.seed,
-                        num_workers=c.num_workers, chunk_size=chunk_size(act_ckpt), images=vision),
-            ],
+            lambda: perturb(rot_id, rot_root, directions=words,
+                            rotation_magnitude_min=TableConfig.rotation_magnitude_min,
+                            rotation_magnitude_max=TableConfig.rotation_magnitude_max),
         ))
-        runs.append(("orpa_rot_discrete", "discrete", rot_id, rot_root))
+        clamp = f"--policy.residual_clamp=[{ROTATION_RESIDUAL_CLAMP}]"
+        runs.append(("orpa_rot_discrete", "discrete", rot_id, rot_root, [clamp]))
 
     checkpoints = {"act": act_ckpt}
-    for name, mode, data_id, data_root in runs:
+    for name, mode, data_id, data_root, extra in runs:
         run_dir = out / name
         checkpoints[name] = run_dir / PRETRAINED
         stages.append(_train(
             name, run_dir, run_dir / PRETRAINED, cfg.orpa.steps, given=False,
-            args=lambda staging, mode=mode, data_id=data_id, data_root=data_root: [
+            args=lambda staging, mode=mode, data_id=data_id, data_root=data_root, extra=extra: [
                 cli("lerobot-train"),
                 f"--config_path={config_file(cfg.orpa.config_path, f'configs/policy/act_orpa_{cfg.tier}.yaml')}",
                 *_flags(**{"policy.base_policy_path": act_ckpt, "policy.feedback_mode": mode,
                            "dataset.repo_id": data_id, "dataset.root": data_root,
                            "output_dir": staging, "steps": cfg.orpa.steps, "save_freq": cfg.orpa.steps}),
-                *s.orpa_args, *cfg.orpa.args,
+                *extra, *s.orpa_args, *cfg.orpa.args,
             ],
         ))
 
@@ -157,14 +162,13 @@ def build(cfg: PipelineConfig) -> list[Stage]:
     return stages
 
 
-def _perturb_config(cfg: PipelineConfig, rotation: bool = False) -> str:
-    """The task's perturb flags if the project has them, else the reference ones (cube transfer, state tier);
-    `_rot` ones for the translation+rotation data. --corrective.config_path replaces the translation ones."""
-    suffix = "_rot" if rotation else ""
-    if cfg.corrective.config_path and not rotation:
+def _perturb_config(cfg: PipelineConfig) -> str:
+    """--corrective.config_path, else the task's perturb flags if the project has them, else the reference ones
+    (cube transfer, state tier)."""
+    if cfg.corrective.config_path:
         return config_file(cfg.corrective.config_path, "")
-    own = REPO_ROOT / f"configs/perturb/{cfg.short}_{cfg.tier}{suffix}.yaml"
-    return str(own if own.exists() else REPO_ROOT / f"configs/perturb/transfer_state{suffix}.yaml")
+    own = REPO_ROOT / f"configs/perturb/{cfg.short}_{cfg.tier}.yaml"
+    return str(own if own.exists() else REPO_ROOT / "configs/perturb/transfer_state.yaml")
 
 
 def _vision_inputs(height: int, width: int) -> list[str]:

@@ -19,7 +19,7 @@ from lerobot_orpa.data.staging import push, staged_root
 from lerobot_orpa.data.execution import Job, run
 from lerobot_orpa.data.perturbation import ARM_CHOICES, MODES, sample_specs, start_step
 from lerobot_orpa.data.source import IMAGE_PREFIX, DemoSource
-from lerobot_orpa.feedback import DIRECTIONS, TRANSLATIONS
+from lerobot_orpa.feedback import DIRECTIONS, TRANSLATIONS, rotation_range
 from lerobot_orpa.scripts.ordered_pool import ordered_map
 from lerobot_orpa.sim.aloha_sim import RENDER_QUALITIES
 
@@ -91,7 +91,8 @@ def validate(cfg: PerturbConfig) -> None:
         )
     if cfg.magnitude_min > cfg.magnitude_max:
         raise ValueError(f"--magnitude_min={cfg.magnitude_min} is above --magnitude_max={cfg.magnitude_max}; swap them")
-    rot_min, rot_max = rotation_range(cfg)
+    rot_min, rot_max = rotation_range(cfg.magnitude_min, cfg.magnitude_max, cfg.rotation_magnitude_min,
+                                      cfg.rotation_magnitude_max)
     if rot_min < 0 or rot_min > rot_max:
         raise ValueError(
             f"--rotation_magnitude_min={rot_min} / --rotation_magnitude_max={rot_max} (radians) need "
@@ -129,13 +130,6 @@ def validate(cfg: PerturbConfig) -> None:
         raise FileExistsError(f"--root={cfg.root} already exists; pass --overwrite=true to replace it or pick another --root")
 
 
-def rotation_range(cfg: PerturbConfig) -> tuple[float, float]:
-    """The radians rotation words draw from: their own flags, each falling back to the shared range."""
-    lo = cfg.magnitude_min if cfg.rotation_magnitude_min is None else cfg.rotation_magnitude_min
-    hi = cfg.magnitude_max if cfg.rotation_magnitude_max is None else cfg.rotation_magnitude_max
-    return lo, hi
-
-
 def perturb(cfg: PerturbConfig) -> Path:
     """Write the corrective dataset at cfg.root; returns root. Raises ValueError for bad input."""
     validate(cfg)
@@ -147,7 +141,7 @@ def perturb(cfg: PerturbConfig) -> Path:
     specs = sample_specs(
         source.num_episodes, cfg.episodes_per_demo, cfg.directions, cfg.magnitude_min, cfg.magnitude_max,
         cfg.arm, cfg.start_phase, first, cfg.good_fraction, cfg.seed, cfg.mode, cfg.action_only_fraction,
-        cfg.execution_fraction, rotation_range(cfg),
+        cfg.execution_fraction, cfg.rotation_magnitude_min, cfg.rotation_magnitude_max,
     )
     cameras = source.camera_keys if cfg.images else []
     sizes = {camera_size(source, key) for key in cameras}
