@@ -107,7 +107,6 @@ def test_commands_chain_each_stage_to_the_next(tmp_path):
     assert f"--dataset.root={tmp_path / 'out' / 'corrective_rot'}" in orpa_rot
     assert "--dataset.repo_id=local/orpa_transfer_corrective_rot" in orpa_rot
     assert "--policy.feedback_mode=discrete" in orpa_rot
-    assert "--policy.residual_clamp=[3.2]" in orpa_rot and not any("residual_clamp" in a for a in orpa)
     assert Path(orpa[1].split("=", 1)[1]).is_file()  # the yaml is found from any working directory
     bench = _stage(stages, "benchmark").command()
     bench_cfg = json.loads(Path(bench[1].split("=", 1)[1]).read_text())

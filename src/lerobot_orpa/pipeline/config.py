@@ -81,12 +81,6 @@ class ActConfig:
     args: list[str] = field(default_factory=list)  # more lerobot-train flags, e.g. '[--policy.dim_model=128]'
 
 
-# The T+R ORPA's largest residual per joint (radians). Undoing a 0.15-0.3 rad turn takes forearm roll and
-# wrist rotate changes of up to 2.6 rad (corrective_rot data); act_orpa's default 0.3 capped every rotation
-# episode's target and the T+R ORPA corrected 4 of 101 rotation faults (docs/results.md, session 11).
-ROTATION_RESIDUAL_CLAMP = 3.2
-
-
 @dataclass
 class CorrectiveConfig:
     """Flags left unset come from config_path (the project's perturb flags), then from lerobot-orpa-perturb."""

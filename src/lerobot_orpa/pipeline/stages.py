@@ -15,7 +15,7 @@ from lerobot_orpa.pipeline.checks import (
     dataset_problem,
     results_problem,
 )
-from lerobot_orpa.pipeline.config import REPO_ROOT, ROTATION_RESIDUAL_CLAMP, PipelineConfig, config_file
+from lerobot_orpa.pipeline.config import REPO_ROOT, PipelineConfig, config_file
 
 PRETRAINED = Path("checkpoints") / "last" / "pretrained_model"
 @dataclass
@@ -93,14 +93,14 @@ def build(cfg: PipelineConfig) -> list[Stage]:
     corrective_id = cfg.corrective.repo_id or f"local/orpa_{cfg.short}_corrective"
     c = cfg.corrective
 
-    def perturb(repo_id: str, root: Path, **words) -> list[str]:
+    def perturb(repo_id: str, root: Path, **overrides) -> list[str]:
         return [
             cli("lerobot-orpa-perturb"), f"--config_path={_perturb_config(cfg)}",
             *_flags(**{"source.repo_id": demos_id, "source.root": demos_root}, repo_id=repo_id, root=root,
                     task=cfg.task, mode=c.mode, magnitude_min=c.magnitude_min, magnitude_max=c.magnitude_max,
                     arm=c.arm, good_fraction=c.good_fraction, episodes_per_demo=c.episodes_per_demo, seed=c.seed,
                     num_workers=c.num_workers, chunk_size=chunk_size(act_ckpt), images=vision,
-                    **{"directions": c.directions, **words}),
+                    **{"directions": c.directions, **overrides}),
             *c.args,
         ]
 
@@ -109,8 +109,8 @@ def build(cfg: PipelineConfig) -> list[Stage]:
         None if c.root else lambda: perturb(corrective_id, corrective_root),
     ))
 
-    # (stage, feedback mode, corrective dataset id, its root, extra flags): one ORPA per row of Table II.
-    runs = [(f"orpa_{mode}", mode, corrective_id, corrective_root, []) for mode in cfg.orpa.feedback_modes]
+    # (stage, feedback mode, corrective dataset id, its root): one ORPA per row of Table II.
+    runs = [(f"orpa_{mode}", mode, corrective_id, corrective_root) for mode in cfg.orpa.feedback_modes]
     if cfg.orpa.rotation:
         rot_root, rot_id = out / "corrective_rot", f"local/orpa_{cfg.short}_corrective_rot"
         # The translation data's flags, plus the rotation words at the sizes the benchmark turns a gripper by.
@@ -121,22 +121,21 @@ def build(cfg: PipelineConfig) -> list[Stage]:
                             rotation_magnitude_min=TableConfig.rotation_magnitude_min,
                             rotation_magnitude_max=TableConfig.rotation_magnitude_max),
         ))
-        clamp = f"--policy.residual_clamp=[{ROTATION_RESIDUAL_CLAMP}]"
-        runs.append(("orpa_rot_discrete", "discrete", rot_id, rot_root, [clamp]))
+        runs.append(("orpa_rot_discrete", "discrete", rot_id, rot_root))
 
     checkpoints = {"act": act_ckpt}
-    for name, mode, data_id, data_root, extra in runs:
+    for name, mode, data_id, data_root in runs:
         run_dir = out / name
         checkpoints[name] = run_dir / PRETRAINED
         stages.append(_train(
             name, run_dir, run_dir / PRETRAINED, cfg.orpa.steps, given=False,
-            args=lambda staging, mode=mode, data_id=data_id, data_root=data_root, extra=extra: [
+            args=lambda staging, mode=mode, data_id=data_id, data_root=data_root: [
                 cli("lerobot-train"),
                 f"--config_path={config_file(cfg.orpa.config_path, f'configs/policy/act_orpa_{cfg.tier}.yaml')}",
                 *_flags(**{"policy.base_policy_path": act_ckpt, "policy.feedback_mode": mode,
                            "dataset.repo_id": data_id, "dataset.root": data_root,
                            "output_dir": staging, "steps": cfg.orpa.steps, "save_freq": cfg.orpa.steps}),
-                *extra, *s.orpa_args, *cfg.orpa.args,
+                *s.orpa_args, *cfg.orpa.args,
             ],
         ))
 
