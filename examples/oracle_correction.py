@@ -23,9 +23,10 @@ from collections import Counter
 
 from _policy import action, load
 
-from lerobot_orpa.benchmark.config import BenchmarkConfig
+from lerobot_orpa.benchmark.config import METHODS, BenchmarkConfig
+from lerobot_orpa.benchmark.run import failure_config
 from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
-from lerobot_orpa.envs.failure import ActionOffset, FailureConfig
+from lerobot_orpa.envs.failure import ActionOffset
 from lerobot_orpa.envs.operator import OperatorConfig
 from lerobot_orpa.feedback import ROTATIONS
 from lerobot_orpa.kinematics import AlohaKinematics
@@ -50,13 +51,8 @@ def main() -> None:
 
     policy, pre, post = load(args.policy, args.n_action_steps)
     operator = OperatorConfig(lead_steps=args.lead_steps, sight_steps=args.sight_steps)
-    bench = BenchmarkConfig()
-    words = [*bench.directions, *(bench.rotation_directions if args.rotations else ())]
-    failure = FailureConfig(
-        condition="action_offset", directions=words, magnitude_min=bench.magnitude_min,
-        magnitude_max=bench.magnitude_max, rotation_magnitude_min=bench.rotation_magnitude_min,
-        rotation_magnitude_max=bench.rotation_magnitude_max, arm=bench.arm, seed=bench.failure_seed,
-    )
+    method = METHODS["orpa_rot_discrete" if args.rotations else "orpa_discrete"]
+    failure = failure_config(BenchmarkConfig(), "action_offset", method)
     env = AlohaOrpaGymEnv(failure=failure, operator=operator, render_mode=None)
     kinematics = AlohaKinematics(*SHIFT_TOLERANCES)
     counts = Counter()

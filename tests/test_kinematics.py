@@ -158,34 +158,34 @@ def test_agrees_with_sim_gripper_pose(kin):
             assert quat_angle(quat, sim_quat) < 1e-3
 
 
-def test_stream_shift_crosses_the_wrist_branches_at_a_bounded_rate():
-    """Benchmark seed 100124's fault (0.157 rad too_cw, right arm) on its scripted cube demo: the solves flip
-    between the two wrist solutions (~3 rad apart), the executed change never moves faster than the cap."""
-    from lerobot_orpa.benchmark.config import BenchmarkConfig
-    from lerobot_orpa.envs.failure import FailureConfig, draw_episode
+def test_a_turn_follows_one_wrist_branch_and_its_opposite_undoes_it():
+    """Benchmark seed 100009's fault (0.223 rad too_ccw, right arm) on its scripted cube demo. Solved fresh
+    from each action, the turn's solves flipped between the two wrist solutions (3.1 rad apart), and a
+    correction by the opposite turn followed by the fault missed the demo's grip pose by up to 13 cm."""
+    from lerobot_orpa.benchmark.config import METHODS, BenchmarkConfig
+    from lerobot_orpa.benchmark.run import failure_config
+    from lerobot_orpa.envs.failure import draw_episode
+    from lerobot_orpa.envs.operator import pose_error
     from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES, StreamShift
     from lerobot_orpa.sim import scripted_trajectory
 
-    bench = BenchmarkConfig()
-    failure = FailureConfig(
-        condition="action_offset", directions=[*bench.directions, *bench.rotation_directions],
-        magnitude_min=bench.magnitude_min, magnitude_max=bench.magnitude_max,
-        rotation_magnitude_min=bench.rotation_magnitude_min, rotation_magnitude_max=bench.rotation_magnitude_max,
-        arm=bench.arm, seed=bench.failure_seed,
-    )
-    ep = draw_episode(failure, "AlohaTransferCube-v0", 100124)  # the T+R benchmark cell's draw
-    assert (ep.direction, ep.arm, round(ep.magnitude, 3)) == ("too_cw", "right", 0.157)
-    shift = StreamShift(AlohaKinematics(*SHIFT_TOLERANCES), ep.arm, ep.offset)
-    targets, deltas = [], []
-    for action in scripted_trajectory("AlohaTransferCube-v0", ep.object_pose)[:120]:
-        deltas.append(shift.delta(action).copy())
-        targets.append(shift._target.copy())
-    target_steps = np.abs(np.diff(targets, axis=0)).max()
-    delta_steps = np.abs(np.diff(deltas, axis=0)).max()
-    assert target_steps > 2.0, "the demo no longer crosses the wrist branches; pick a seed that does"
-    assert delta_steps <= StreamShift.MAX_RATE_RAD + 1e-9
-    np.testing.assert_allclose(deltas[-1], targets[-1], atol=1e-9)  # caught up once the solves settle
+    failure = failure_config(BenchmarkConfig(), "action_offset", METHODS["orpa_rot_discrete"])
+    ep = draw_episode(failure, "AlohaTransferCube-v0", 100009)  # the T+R benchmark cell's draw
+    assert (ep.direction, ep.arm, round(ep.magnitude, 3)) == ("too_ccw", "right", 0.223)
+    kin = AlohaKinematics(*SHIFT_TOLERANCES)
+    demo = scripted_trajectory("AlohaTransferCube-v0", ep.object_pose)
+    fault, correction = StreamShift(kin, ep.arm, ep.offset), StreamShift(kin, ep.arm, -ep.offset)
+    targets, deltas, misses = [], [], []
+    for action in demo:
+        corrected = action + correction.delta(action)
+        deltas.append(fault.delta(corrected).copy())
+        targets.append(fault.target)
+        miss = pose_error(*kin.fk(corrected + deltas[-1], ep.arm), *kin.fk(action, ep.arm))
+        misses.append((np.linalg.norm(miss[:3]), np.linalg.norm(miss[3:])))
+    assert np.abs(np.diff(targets, axis=0)).max() < 0.5  # one branch: no 3 rad flips
+    assert np.abs(np.diff(deltas, axis=0)).max() <= StreamShift.MAX_RATE_RAD + 1e-9
+    misses = np.array(misses)
+    assert misses[:, 0].max() < 0.01 and misses[:, 1].max() < 0.05  # within the solver's tolerances
     # corrective data shifts a demo the same way, solved at every frame
-    demo = scripted_trajectory("AlohaTransferCube-v0", ep.object_pose)[:120]
-    change = shift.kinematics.offset_trajectory(demo, ep.arm, ep.offset) - demo
+    change = kin.offset_trajectory(demo, ep.arm, ep.offset) - demo
     assert np.abs(np.diff(change, axis=0)).max() <= StreamShift.MAX_RATE_RAD + 1e-9

@@ -74,10 +74,9 @@ def directions_for(cfg: BenchmarkConfig, method: Method, condition: str) -> list
     return words
 
 
-def env_config(cfg: BenchmarkConfig, task: str, condition: str, method: Method, image_hw, cache_dir: Path):
-    from lerobot_orpa.envs import AlohaOrpaEnv
-
-    failure = FailureConfig(
+def failure_config(cfg: BenchmarkConfig, condition: str, method: Method) -> FailureConfig:
+    """The faults of one cell: the method's words (translations, plus rotations for a T+R method) and sizes."""
+    return FailureConfig(
         condition=condition,
         directions=directions_for(cfg, method, condition),
         magnitude_min=cfg.magnitude_min,
@@ -87,6 +86,12 @@ def env_config(cfg: BenchmarkConfig, task: str, condition: str, method: Method, 
         arm=cfg.arm,
         seed=cfg.failure_seed,
     )
+
+
+def env_config(cfg: BenchmarkConfig, task: str, condition: str, method: Method, image_hw, cache_dir: Path):
+    from lerobot_orpa.envs import AlohaOrpaEnv
+
+    failure = failure_config(cfg, condition, method)
     mode = method.feedback if method.feedback != "none" else cfg.operator.mode
     height, width = image_hw or (cfg.video_height, cfg.video_width)
     return AlohaOrpaEnv(

@@ -202,10 +202,9 @@ class AlohaKinematics:
         if actions.ndim != 2 or actions.shape[1] != 14:
             raise KinematicsError(f"actions have shape {actions.shape}; give (T, 14) gym-aloha actions")
         out = actions.copy()
-        first = max(start, 0)
-        if first < len(actions):
-            self.shift_joints(actions[first], arm, offset6)  # raises: there is no earlier change to keep
         shift = StreamShift(self, arm, offset6, resolve_rad=0.0)
-        for t in range(first, len(actions)):
+        for t in range(max(start, 0), len(actions)):
             out[t] = actions[t] + shift.delta(actions[t])
+            if shift.first_error is not None:
+                raise shift.first_error  # there is no earlier change to keep
         return out

@@ -15,18 +15,24 @@ SHIFT_TOLERANCES = (3e-3, 3e-2, 40)
 class StreamShift:
     """The joint change that moves one arm's grip point by `offset` at each action of a stream.
 
-    Each solve is AlohaKinematics.shift_joints from the action itself (never chained from the last solution,
-    which lets forearm roll and wrist rotate drift apart near the wrist singularity). The change varies slowly
-    with the arm's pose, so it is re-solved only once a joint of that arm has moved more than RESOLVE_RAD
-    (ROTATION_RESOLVE_RAD if the offset turns the gripper) since the last solve; if a target is out of reach
-    the last change is kept, so the offset stays smooth instead of jumping. Measured on the scripted cube demo
-    of seed 100000 (right arm, 400 steps): a 2.5 cm `x` or 3 cm `y` offset stays within 1.7 mm with 70 solves
-    instead of 400; a 0.3 rad yaw within 3.4 mm with 173.
+    A translation is solved by AlohaKinematics.shift_joints from the action itself (never chained from the
+    last solution: with the orientation free, forearm roll and wrist rotate drift apart near the wrist
+    singularity). The change varies slowly with the arm's pose, so it is re-solved only once a joint of that
+    arm has moved more than RESOLVE_RAD (ROTATION_RESOLVE_RAD if the offset turns the gripper) since the last
+    solve; if a target is out of reach the last change is kept, so the offset stays smooth instead of jumping
+    (an unreachable first target leaves it zero and is kept in `first_error`). Measured on the scripted cube
+    demo of seed 100000 (right arm, 400 steps): a 2.5 cm `x` or 3 cm `y` offset stays within 1.7 mm with 70
+    solves instead of 400; a 0.3 rad yaw within 6.4 mm with 173 (solved fresh, crossing between the wrist
+    branches at the rate limit below: 158 mm).
 
+    A turn is solved differently: a full pose has a few isolated solutions, and near the wrist singularity
+    solves from the action itself land on either of two (forearm roll and wrist rotate ~3 rad apart), so each
+    solve after the first starts from the last solution and follows one of them through the motion. Solved
+    fresh, a 0.16 rad `too_cw` of the right arm flipped between them on consecutive steps and MuJoCo's
+    physics blew up (mjWARN_BADQACC); a correction and the fault it undoes, each a StreamShift, crossed
+    over at different steps and missed each other by up to 13 cm (docs/results.md, session 12).
     After the first solve the change moves toward each new one by at most MAX_RATE_RAD per step, as a
-    velocity-limited servo would. Near the wrist singularity a turn has two solutions (forearm roll and wrist
-    rotate ~3 rad apart) and solves from nearby actions land on either: a 0.16 rad `too_cw` of the right arm
-    flipped between them on consecutive steps and MuJoCo's physics blew up (mjWARN_BADQACC).
+    velocity-limited servo would, so a jump that remains (a solve held at a joint limit) stays a motion.
     """
 
     RESOLVE_RAD = 0.03
@@ -39,22 +45,34 @@ class StreamShift:
         self.kinematics, self.arm = kinematics, arm
         self.offset = np.asarray(offset, dtype=np.float64)
         self._joints = ARM_JOINTS[arm]
-        default = self.ROTATION_RESOLVE_RAD if np.any(self.offset[3:]) else self.RESOLVE_RAD
+        self._turns = bool(np.any(self.offset[3:]))
+        default = self.ROTATION_RESOLVE_RAD if self._turns else self.RESOLVE_RAD
         self._resolve = default if resolve_rad is None else resolve_rad
         self._solved_for: np.ndarray | None = None
         self._delta = np.zeros(14)
-        self._target = np.zeros(14)  # the latest solve's change, which _delta moves toward
+        self._target = np.zeros(14)
+        self.first_error: KinematicsError | None = None
+
+    @property
+    def target(self) -> np.ndarray:
+        """The latest solve's change, which delta() moves toward."""
+        return self._target.copy()
 
     def delta(self, action) -> np.ndarray:
         """(14,) joint change for this action (zeros for the other arm and both grippers)."""
         action = np.asarray(action, dtype=np.float64)
         if self._solved_for is None or np.abs(action[self._joints] - self._solved_for[self._joints]).max() >= self._resolve:
             try:
-                self._target = self.kinematics.shift_joints(action, self.arm, self.offset) - action
+                if self._turns and self._solved_for is not None:
+                    solved = self.kinematics.offset_joints(action, self.arm, self.offset, initial=action + self._target)
+                else:
+                    solved = self.kinematics.shift_joints(action, self.arm, self.offset)
+                self._target = solved - action
                 if self._solved_for is None:
                     self._delta = self._target
-            except KinematicsError:
-                pass
+            except KinematicsError as error:
+                if self._solved_for is None:
+                    self.first_error = error  # nothing to keep yet: the change stays zero until a solve works
             self._solved_for = action
         self._delta = self._delta + np.clip(self._target - self._delta, -self.MAX_RATE_RAD, self.MAX_RATE_RAD)
         return self._delta
