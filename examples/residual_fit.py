@@ -3,7 +3,7 @@
     .venv/bin/python examples/residual_fit.py --policy <act_orpa checkpoint> [--frames 256]
 
 Runs `forward` (the training loss, dropout off) on random frames of the corrective dataset the checkpoint
-was trained on, and on the same frames with a zero residual (lerobot-train's `base_mse`). The ratio is the
+was trained on, and on the same frames with a zero residual (lerobot-train's `base_loss`). The ratio is the
 share of the perturbation's squared error left after the residual: 0 undoes every perturbation exactly.
 With discrete words the size is not given, so a residual that learned the typical size still leaves the
 size's spread: for sizes uniform in [a, b], var / E[size²] ((b - a)² / 12 over (a² + ab + b²) / 3), 1.3%
@@ -41,7 +41,7 @@ def main() -> None:
         for batch in loader:
             batch_loss, info = policy.forward(pre(batch))
             loss += batch_loss.item()
-            base += info["base_mse"]
+            base += info["base_loss"]
     print(f"{args.policy}: loss {loss / len(loader):.3g}, plain chunk {base / len(loader):.3g}, "
           f"ratio {loss / base:.2%} ({args.frames} frames, seed {args.seed})")
 

@@ -338,3 +338,28 @@ def test_dataset_mode_normalizes_the_recorded_chunk_like_the_base_action(base):
     out = pre({**observations(1)[0], PERTURBED_ACTION: chunk})
     stats = act_stats()["action"]
     assert torch.allclose(out[PERTURBED_ACTION], (chunk - stats["mean"]) / stats["std"], atol=1e-5)
+
+
+@pytest.mark.parametrize("loss", ["mse", "l1"])
+def test_the_loss_is_in_joint_units_and_follows_the_flag(base, loss):
+    from lerobot_orpa.feedback import PERTURBED_ACTION
+
+    cfg = orpa_config(base, base_chunk_source="dataset", loss=loss)
+    policy = ActOrpaPolicy(cfg)  # an untrained updater: zero residual, so the loss is the recorded chunk's
+    pre, _ = make_act_orpa_pre_post_processors(cfg)
+    gen = torch.Generator().manual_seed(3)
+    chunk, target = torch.randn(10, STATE_DIM, generator=gen), torch.randn(10, STATE_DIM, generator=gen)
+    frame = with_feedback({**observations(1)[0], PERTURBED_ACTION: chunk[None], "action": target[None]},
+                          Feedback.directional("too_left", 0.02))
+    batch = pre(frame)
+    batch["action_is_pad"] = torch.zeros(1, 10, dtype=torch.bool)
+    value, info = policy.forward(batch)
+    err = chunk - target  # raw actions: joint units (the tiny base's action std is not 1)
+    expected = err.pow(2).mean() if loss == "mse" else err.abs().mean()
+    assert value.item() == pytest.approx(expected.item(), rel=1e-4)
+    assert info["base_loss"] == pytest.approx(expected.item(), rel=1e-4)
+
+
+def test_an_unknown_loss_names_the_flag(base):
+    with pytest.raises(ValueError, match="policy.loss='huber'; use one of"):
+        ActOrpaConfig(base_policy_path=str(base), loss="huber", device="cpu")

@@ -10,6 +10,7 @@ from lerobot_orpa.policies.frozen_base import FrozenACTConfig
 
 FEEDBACK_MODES = ("discrete", "continuous", "both")
 BASE_CHUNK_SOURCES = ("policy", "dataset")
+LOSSES = ("mse", "l1")
 
 
 @PreTrainedConfig.register_subclass("act_orpa")
@@ -26,6 +27,8 @@ class ActOrpaConfig(FrozenACTConfig):
         base on the batch (the paper's Algorithm 2); `dataset` reads the recorded perturbed chunk
         (`observation.perturbed_action`) and needs no base forward.
     feedback_vector_scale: metres / radians per unit of the encoder's input, so a 2 cm error is O(1).
+    loss: `mse`, the paper's, or `l1`, ACT's own: with turns in the data (targets of 1-3 rad against a
+        translation's 0.1) a squared loss lets the turns outweigh the translations by their square.
     n_heads: the paper's 6 heads cannot divide hidden 128; 8 can.
     """
 
@@ -33,6 +36,7 @@ class ActOrpaConfig(FrozenACTConfig):
     use_arm: bool = True
     residual_clamp: list[float] = field(default_factory=lambda: [0.3])
     base_chunk_source: str = "policy"
+    loss: str = "mse"
 
     feedback_embedding_dim: int = 32
     feedback_hidden_dim: int = 128
@@ -58,6 +62,8 @@ class ActOrpaConfig(FrozenACTConfig):
             raise ValueError(
                 f"policy.base_chunk_source={self.base_chunk_source!r}; use one of {list(BASE_CHUNK_SOURCES)}"
             )
+        if self.loss not in LOSSES:
+            raise ValueError(f"policy.loss={self.loss!r}; use one of {list(LOSSES)}")
         if self.updater_dim % self.n_heads:
             raise ValueError(
                 f"policy.n_heads={self.n_heads} does not divide policy.updater_dim={self.updater_dim}; "

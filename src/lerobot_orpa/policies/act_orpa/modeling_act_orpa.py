@@ -271,7 +271,8 @@ class ActOrpaPolicy(PreTrainedPolicy):
         return self._chunk[:, self._step - 1]
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
-        """MSE(base chunk + residual, reference chunk) in joint units, over valid steps of samples with feedback."""
+        """policy.loss (MSE or L1) of base chunk + residual against the reference chunk, in joint units, over
+        valid steps of samples with feedback."""
         if self.config.base_chunk_source == "dataset":
             if PERTURBED_ACTION not in batch:
                 raise ValueError(
@@ -299,14 +300,15 @@ class ActOrpaPolicy(PreTrainedPolicy):
         valid = ~batch["action_is_pad"] & feedback.given[:, None]
         n_valid = valid.sum().clamp_min(1)
 
-        def joint_mse(chunk: Tensor) -> Tensor:
+        def joint_loss(chunk: Tensor) -> Tensor:
             # In joint units (rad; the gripper's normalized units), not the base's normalized ones: a joint
             # the demos barely move (forearm roll, std ~0.02 rad) would otherwise outweigh the waist 100:1.
-            err = ((chunk - target) * self.action_scale).pow(2).mean(-1)
+            err = (chunk - target) * self.action_scale
+            err = (err.pow(2) if self.config.loss == "mse" else err.abs()).mean(-1)
             return (err * valid).sum() / n_valid
 
-        loss = joint_mse(base_chunk + residual)
+        loss = joint_loss(base_chunk + residual)
         return loss, {
-            "base_mse": joint_mse(base_chunk).item(),
+            "base_loss": joint_loss(base_chunk).item(),
             "residual_abs": (residual * self.action_scale).abs().mean().item(),
         }
