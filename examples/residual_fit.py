@@ -4,11 +4,12 @@
 
 Runs `forward` (the training loss, dropout off) on random frames of the corrective dataset the checkpoint
 was trained on, and on the same frames with a zero residual (lerobot-train's `base_loss`). The ratio is the
-share of the perturbation's squared error left after the residual: 0 undoes every perturbation exactly.
-With discrete words the size is not given, so a residual that learned the typical size still leaves the
-size's spread: for sizes uniform in [a, b], var / E[size²] ((b - a)² / 12 over (a² + ab + b²) / 3), 1.3%
-for the 2-3 cm of configs/perturb/transfer_state.yaml. A continuous vector gives the size, so its floor is
-near 0. A ratio well above the floor says the residual is under-trained, not short of information.
+share of the perturbation's error left after the residual (squared; absolute for a `--policy.loss=l1`
+checkpoint): 0 undoes every perturbation exactly. With discrete words the size is not given, so a residual
+that learned the typical size still leaves the size's spread (MSE): for sizes uniform in [a, b],
+var / E[size²] ((b - a)² / 12 over (a² + ab + b²) / 3), 1.3% for the 2-3 cm of
+configs/perturb/transfer_state.yaml. A continuous vector gives the size, so its floor is near 0. A ratio
+well above the floor says the residual is under-trained, not short of information.
 """
 
 from __future__ import annotations
