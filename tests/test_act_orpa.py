@@ -188,6 +188,26 @@ def test_residual_clamp_holds_for_any_input(base, token, arm, vector, head_scale
     assert ((corrected - plain).abs() <= torch.tensor(clamp) * (1 + 1e-5) + 1e-6).all()
 
 
+@pytest.mark.parametrize("units", ["normalized", "joint"])
+def test_the_updater_speaks_the_configured_units(base, units):
+    """A head bias of b moves each joint by b radians in joint units, by b of the base's action std in
+    normalized units."""
+    cfg = orpa_config(base, residual_clamp=[1.0], residual_units=units)
+    policy = ActOrpaPolicy(cfg)
+    bias = torch.linspace(-0.9, 0.9, STATE_DIM)
+    with torch.no_grad():
+        policy.updater.head.bias.copy_(bias)
+    assert not torch.allclose(policy.action_scale, torch.ones(STATE_DIM))
+    pre, post = make_act_orpa_pre_post_processors(cfg)
+    obs = observations(1)[0]
+    policy.reset()
+    plain = post(policy.select_action(pre(obs)))
+    policy.reset()
+    corrected = post(policy.select_action(pre(with_feedback(obs, Feedback.directional("too_left", 0.02)))))
+    expected = bias if units == "joint" else (bias * policy.action_scale).clamp(-1.0, 1.0)
+    assert torch.allclose(corrected - plain, expected[None], atol=1e-5)
+
+
 def test_processors_pass_feedback_through_unnormalized_and_batched(orpa):
     _, pre, _ = orpa
     obs = observations(1)[0]
@@ -358,6 +378,33 @@ def test_the_loss_is_in_joint_units_and_follows_the_flag(base, loss):
     expected = err.pow(2).mean() if loss == "mse" else err.abs().mean()
     assert value.item() == pytest.approx(expected.item(), rel=1e-4)
     assert info["base_loss"] == pytest.approx(expected.item(), rel=1e-4)
+
+
+def test_relative_weighting_counts_every_sample_as_the_share_of_its_perturbation_left(base):
+    from lerobot_orpa.feedback import PERTURBED_ACTION
+    from lerobot_orpa.policies.act_orpa.modeling_act_orpa import RELATIVE_FLOOR_RAD
+
+    cfg = orpa_config(base, base_chunk_source="dataset", loss="l1", loss_weighting="relative")
+    policy = ActOrpaPolicy(cfg)  # zero residual: every sample has all of its perturbation left
+    pre, _ = make_act_orpa_pre_post_processors(cfg)
+    gen = torch.Generator().manual_seed(4)
+    target = torch.randn(3, 10, STATE_DIM, generator=gen)
+    shift = torch.randn(3, 10, STATE_DIM, generator=gen).sign()
+    sizes = torch.tensor([1.0, 0.01 * RELATIVE_FLOOR_RAD, 30.0])  # a turn-sized, a sub-floor and a huge shift
+    chunk = target + shift * sizes[:, None, None]
+    obs = observations(3)
+    frames = [with_feedback({**obs[i], PERTURBED_ACTION: chunk[i][None], "action": target[i][None]},
+                            Feedback.directional("too_left", 0.02)) for i in range(3)]
+    batch = pre({k: torch.cat([f[k] if f[k].ndim > 1 else f[k][None] for f in frames]) for k in frames[0]})
+    batch["action_is_pad"] = torch.zeros(3, 10, dtype=torch.bool)
+    value, info = policy.forward(batch)
+    # 1 for each sample above the floor, its size over the floor for the one below
+    assert value.item() == pytest.approx((1 + 0.01 + 1) / 3, rel=1e-4)
+    assert info["base_loss"] == pytest.approx(sizes.mean().item(), rel=1e-4)
+    with pytest.raises(ValueError, match="policy.loss_weighting='size'; use one of"):
+        ActOrpaConfig(base_policy_path=str(base), loss_weighting="size", device="cpu")
+    with pytest.raises(ValueError, match="policy.residual_units='rad'; use one of"):
+        ActOrpaConfig(base_policy_path=str(base), residual_units="rad", device="cpu")
 
 
 def test_an_unknown_loss_names_the_flag(base):

@@ -107,6 +107,8 @@ def test_commands_chain_each_stage_to_the_next(tmp_path):
     assert f"--dataset.root={tmp_path / 'out' / 'corrective_rot'}" in orpa_rot
     assert "--dataset.repo_id=local/orpa_transfer_corrective_rot" in orpa_rot
     assert "--policy.feedback_mode=discrete" in orpa_rot
+    assert "--policy.residual_units=joint" in orpa_rot and "--policy.loss_weighting=relative" in orpa_rot
+    assert not any(flag.startswith(("--policy.residual_units", "--policy.loss")) for flag in orpa)
     assert Path(orpa[1].split("=", 1)[1]).is_file()  # the yaml is found from any working directory
     bench = _stage(stages, "benchmark").command()
     bench_cfg = json.loads(Path(bench[1].split("=", 1)[1]).read_text())

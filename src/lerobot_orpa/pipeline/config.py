@@ -100,12 +100,23 @@ class CorrectiveConfig:
     args: list[str] = field(default_factory=list)  # more lerobot-orpa-perturb flags
 
 
+# lerobot-train flags of the T+R ORPA only. Undoing a turn takes up to 3.14 rad on the wrist joints, so: limits
+# per joint from the data (waist, shoulder, elbow, forearm roll, wrist angle, wrist rotate, gripper; each
+# arm), a residual in radians, and an L1 loss weighted per sample by its perturbation, so that a 2 cm shift
+# counts as much as a turn. Cube transfer: 51% under the T+R fault, 38% with act_orpa's defaults (docs/results.md).
+ROTATION_ORPA = (
+    "--policy.residual_clamp=[0.6,0.3,0.3,3.2,2.5,3.2,0.3,0.6,0.3,0.3,3.2,2.5,3.2,0.3]",
+    "--policy.residual_units=joint", "--policy.loss=l1", "--policy.loss_weighting=relative",
+)
+
+
 @dataclass
 class OrpaConfig:
     feedback_modes: list[str] = field(default_factory=lambda: ["discrete", "continuous"])
     # Also Table II's ACT+ORPA (T+R, discrete): a second corrective dataset, made with the --corrective.* flags
     # plus the four rotation words at the benchmark's rotation sizes, and a discrete ORPA trained on it.
     rotation: bool = True
+    rotation_args: list[str] = field(default_factory=lambda: list(ROTATION_ORPA))  # its lerobot-train flags
     config_path: str | None = None  # default configs/policy/act_orpa_<tier>.yaml
     steps: int | None = None
     args: list[str] = field(default_factory=list)  # more lerobot-train flags

@@ -109,8 +109,8 @@ def build(cfg: PipelineConfig) -> list[Stage]:
         None if c.root else lambda: perturb(corrective_id, corrective_root),
     ))
 
-    # (stage, feedback mode, corrective dataset id, its root): one ORPA per row of Table II.
-    runs = [(f"orpa_{mode}", mode, corrective_id, corrective_root) for mode in cfg.orpa.feedback_modes]
+    # (stage, feedback mode, corrective dataset id, its root, its own lerobot-train flags): one ORPA per row of Table II.
+    runs = [(f"orpa_{mode}", mode, corrective_id, corrective_root, ()) for mode in cfg.orpa.feedback_modes]
     if cfg.orpa.rotation:
         rot_root, rot_id = out / "corrective_rot", f"local/orpa_{cfg.short}_corrective_rot"
         # The translation data's flags, plus the rotation words at the sizes the benchmark turns a gripper by.
@@ -121,21 +121,21 @@ def build(cfg: PipelineConfig) -> list[Stage]:
                             rotation_magnitude_min=TableConfig.rotation_magnitude_min,
                             rotation_magnitude_max=TableConfig.rotation_magnitude_max),
         ))
-        runs.append(("orpa_rot_discrete", "discrete", rot_id, rot_root))
+        runs.append(("orpa_rot_discrete", "discrete", rot_id, rot_root, cfg.orpa.rotation_args))
 
     checkpoints = {"act": act_ckpt}
-    for name, mode, data_id, data_root in runs:
+    for name, mode, data_id, data_root, own_args in runs:
         run_dir = out / name
         checkpoints[name] = run_dir / PRETRAINED
         stages.append(_train(
             name, run_dir, run_dir / PRETRAINED, cfg.orpa.steps, given=False,
-            args=lambda staging, mode=mode, data_id=data_id, data_root=data_root: [
+            args=lambda staging, mode=mode, data_id=data_id, data_root=data_root, own_args=own_args: [
                 cli("lerobot-train"),
                 f"--config_path={config_file(cfg.orpa.config_path, f'configs/policy/act_orpa_{cfg.tier}.yaml')}",
                 *_flags(**{"policy.base_policy_path": act_ckpt, "policy.feedback_mode": mode,
                            "dataset.repo_id": data_id, "dataset.root": data_root,
                            "output_dir": staging, "steps": cfg.orpa.steps, "save_freq": cfg.orpa.steps}),
-                *s.orpa_args, *cfg.orpa.args,
+                *own_args, *s.orpa_args, *cfg.orpa.args,
             ],
         ))
 

@@ -11,6 +11,8 @@ from lerobot_orpa.policies.frozen_base import FrozenACTConfig
 FEEDBACK_MODES = ("discrete", "continuous", "both")
 BASE_CHUNK_SOURCES = ("policy", "dataset")
 LOSSES = ("mse", "l1")
+LOSS_WEIGHTINGS = ("none", "relative")
+RESIDUAL_UNITS = ("normalized", "joint")
 
 
 @PreTrainedConfig.register_subclass("act_orpa")
@@ -23,20 +25,27 @@ class ActOrpaConfig(FrozenACTConfig):
     use_arm: whether the encoder reads which arm the feedback is for.
     residual_clamp: largest residual per joint, in the action's own units (radians; the gripper's
         normalized units): one value for all 14 joints or one per joint.
+    residual_units: what the updater's output is in: `normalized`, the base's normalized action units, or
+        `joint`, radians (the grippers' normalized units). A joint the demos barely move (std 0.012 rad) needs
+        an output of 260 in normalized units to turn 3 rad, which a turn's correction may take.
     base_chunk_source: where training gets the "bad" chunk the updater corrects: `policy` runs the frozen
         base on the batch (the paper's Algorithm 2); `dataset` reads the recorded perturbed chunk
         (`observation.perturbed_action`) and needs no base forward.
     feedback_vector_scale: metres / radians per unit of the encoder's input, so a 2 cm error is O(1).
     loss: `mse`, the paper's, or `l1`, ACT's own: with turns in the data (targets of 1-3 rad against a
         translation's 0.1) a squared loss lets the turns outweigh the translations by their square.
+    loss_weighting: `none`, or `relative`: each sample's loss divided by its zero residual's, so every sample
+        counts as the share of its perturbation left, a 2 cm shift as much as a 0.3 rad turn.
     n_heads: the paper's 6 heads cannot divide hidden 128; 8 can.
     """
 
     feedback_mode: str = "discrete"
     use_arm: bool = True
     residual_clamp: list[float] = field(default_factory=lambda: [0.3])
+    residual_units: str = "normalized"
     base_chunk_source: str = "policy"
     loss: str = "mse"
+    loss_weighting: str = "none"
 
     feedback_embedding_dim: int = 32
     feedback_hidden_dim: int = 128
@@ -64,6 +73,14 @@ class ActOrpaConfig(FrozenACTConfig):
             )
         if self.loss not in LOSSES:
             raise ValueError(f"policy.loss={self.loss!r}; use one of {list(LOSSES)}")
+        if self.residual_units not in RESIDUAL_UNITS:
+            raise ValueError(
+                f"policy.residual_units={self.residual_units!r}; use one of {list(RESIDUAL_UNITS)}"
+            )
+        if self.loss_weighting not in LOSS_WEIGHTINGS:
+            raise ValueError(
+                f"policy.loss_weighting={self.loss_weighting!r}; use one of {list(LOSS_WEIGHTINGS)}"
+            )
         if self.updater_dim % self.n_heads:
             raise ValueError(
                 f"policy.n_heads={self.n_heads} does not divide policy.updater_dim={self.updater_dim}; "

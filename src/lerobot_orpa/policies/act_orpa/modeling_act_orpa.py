@@ -27,6 +27,9 @@ from lerobot_orpa.policies.act_orpa.updater import PolicyUpdater
 from lerobot_orpa.policies.frozen_base import action_scale, build_act, load_act, read_base_stats
 
 BACKBONE_FEATURE_DIM = {"resnet18": 512, "resnet34": 512}
+# loss_weighting=relative: a sample's perturbation counts as at least this (rad a joint), so the zero targets
+# of `good` samples do not get an unbounded weight.
+RELATIVE_FLOOR_RAD = 0.01
 
 
 @dataclass
@@ -207,8 +210,11 @@ class ActOrpaPolicy(PreTrainedPolicy):
         return chunk, maps
 
     def _residual(self, feedback: FeedbackBatch, base_chunk: Tensor, context: dict) -> Tensor:
+        """The clamped residual, in the base's normalized action units whatever policy.residual_units is."""
         latent = self.encoder(feedback.token, feedback.vector, feedback.arm)
         residual = self.updater(latent, base_chunk, **context)
+        if self.config.residual_units == "joint":
+            return residual.clamp(-self.residual_clamp, self.residual_clamp) / self.action_scale
         limit = self.residual_clamp / self.action_scale
         return torch.maximum(torch.minimum(residual, limit), -limit)
 
@@ -300,15 +306,20 @@ class ActOrpaPolicy(PreTrainedPolicy):
         valid = ~batch["action_is_pad"] & feedback.given[:, None]
         n_valid = valid.sum().clamp_min(1)
 
-        def joint_loss(chunk: Tensor) -> Tensor:
+        def joint_error(chunk: Tensor) -> Tensor:
             # In joint units (rad; the gripper's normalized units), not the base's normalized ones: a joint
             # the demos barely move (forearm roll, std ~0.02 rad) would otherwise outweigh the waist 100:1.
             err = (chunk - target) * self.action_scale
-            err = (err.pow(2) if self.config.loss == "mse" else err.abs()).mean(-1)
-            return (err * valid).sum() / n_valid
+            return (err.pow(2) if self.config.loss == "mse" else err.abs()).mean(-1) * valid
 
-        loss = joint_loss(base_chunk + residual)
+        base_error = joint_error(base_chunk)
+        weight = torch.ones(target.shape[0], 1, device=target.device)
+        if self.config.loss_weighting == "relative":
+            floor = RELATIVE_FLOOR_RAD ** (2 if self.config.loss == "mse" else 1)
+            size = base_error.sum(1, keepdim=True) / valid.sum(1, keepdim=True).clamp_min(1)
+            weight = 1 / size.clamp_min(floor)
+        loss = (joint_error(base_chunk + residual) * weight).sum() / n_valid
         return loss, {
-            "base_loss": joint_loss(base_chunk).item(),
+            "base_loss": (base_error.sum() / n_valid).item(),
             "residual_abs": (residual * self.action_scale).abs().mean().item(),
         }

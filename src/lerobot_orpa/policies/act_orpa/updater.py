@@ -56,7 +56,7 @@ class PolicyUpdater(nn.Module):
         image_features: list[Tensor] | None = None,
     ) -> Tensor:
         """feedback (B, F), base_chunk (B, k, A), state (B, S), env_state (B, E), image_features [(B, C)]
-        -> residual (B, k, A) in the base's normalized action units."""
+        -> residual (B, k, A), in the units of act_orpa's residual_units."""
         tokens = [self.feedback_in(feedback)]
         if self.state_in is not None:
             tokens.append(self.state_in(state))
