@@ -6,10 +6,10 @@
 Runs `forward` (the training loss, dropout off) on random frames of the corrective dataset the checkpoint
 was trained on, and on the same frames with a zero residual (lerobot-train's `base_loss`). The ratio is the
 share of the perturbation's error left after the residual (squared; absolute for a `--policy.loss=l1`
-checkpoint, unweighted whatever its `loss_weighting`): 0 undoes every perturbation exactly. With discrete words the size is not given, so a residual
-that learned the typical size still leaves the size's spread (MSE): for sizes uniform in [a, b],
-var / E[size²] ((b - a)² / 12 over (a² + ab + b²) / 3), 1.3% for the 2-3 cm of
-configs/perturb/transfer_state.yaml. A continuous vector gives the size, so its floor is near 0. A ratio
+checkpoint; unweighted, whatever its `loss_weighting`): 0 undoes every perturbation exactly. With discrete
+words the size is not given, so a residual that learned the typical size still leaves the size's spread
+(MSE): for sizes uniform in [a, b], var / E[size²] ((b - a)² / 12 over (a² + ab + b²) / 3), 1.3% for the
+2-3 cm of configs/perturb/transfer_state.yaml. A continuous vector gives the size, so its floor is near 0. A ratio
 well above the floor says the residual is under-trained, not short of information. `--root` measures it on
 another corrective dataset made the same way from other demos: a ratio far above the training data's says the
 residual learned its episodes rather than the correction.
@@ -51,8 +51,8 @@ def main() -> None:
             batch_loss, info = policy.forward(pre(batch))
             loss += batch_loss.item()
             base += info["base_loss"]
-    print(f"{args.policy} on {train_cfg.dataset.root}: loss {loss / len(loader):.3g}, plain chunk {base / len(loader):.3g}, "
-          f"ratio {loss / base:.2%} ({args.frames} frames, seed {args.seed})")
+    print(f"{args.policy} on {train_cfg.dataset.root}: loss {loss / len(loader):.3g}, "
+          f"plain chunk {base / len(loader):.3g}, ratio {loss / base:.2%} ({args.frames} frames, seed {args.seed})")
 
 
 if __name__ == "__main__":
