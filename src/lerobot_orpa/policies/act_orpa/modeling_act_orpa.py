@@ -214,9 +214,9 @@ class ActOrpaPolicy(PreTrainedPolicy):
         latent = self.encoder(feedback.token, feedback.vector, feedback.arm)
         residual = self.updater(latent, base_chunk, **context)
         if self.config.residual_units == "joint":
-            return residual.clamp(-self.residual_clamp, self.residual_clamp) / self.action_scale
+            residual = residual / self.action_scale
         limit = self.residual_clamp / self.action_scale
-        return torch.maximum(torch.minimum(residual, limit), -limit)
+        return residual.clamp(-limit, limit)
 
     def _corrected(self, feedback: FeedbackBatch, base_chunk: Tensor, context: dict) -> Tensor:
         """base + residual where feedback was given; the base itself, untouched, where it was not."""
@@ -313,7 +313,7 @@ class ActOrpaPolicy(PreTrainedPolicy):
             return (err.pow(2) if self.config.loss == "mse" else err.abs()).mean(-1) * valid
 
         base_error = joint_error(base_chunk)
-        weight = torch.ones(target.shape[0], 1, device=target.device)
+        weight = 1.0
         if self.config.loss_weighting == "relative":
             floor = RELATIVE_FLOOR_RAD ** (2 if self.config.loss == "mse" else 1)
             size = base_error.sum(1, keepdim=True) / valid.sum(1, keepdim=True).clamp_min(1)
