@@ -1,7 +1,7 @@
 """The most a correction that only undoes the fault can reach: an oracle that knows the fault exactly.
 
     MUJOCO_GL=egl .venv/bin/python examples/oracle_correction.py --policy <ACT checkpoint> \
-        [--episodes 50] [--earlier 0] [--scale 1.0] [--n_action_steps 50] [--sight_steps 25] [--takeover] [--rotations]
+        [--episodes 50] [--earlier 0] [--scale 1.0] [--n_action_steps 50] [--sight_steps 25] [--takeover] [--rotations] [--word_size]
 
 Under `action_offset`, from `--earlier` steps before the simulated operator's moment, every action of the
 policy is shifted by `-scale` times the true fault through the same IK as the fault (envs.ActionOffset), so
@@ -12,7 +12,8 @@ next chunks). `--earlier` large (e.g. 1000) removes the fault from the first ste
 moment at the grasp (see envs.operator). `--takeover` makes the faulty arm replay the scripted demo of the
 episode's object pose from the moment instead (the fault cancelled too): what a residual that brings the arm
 back onto the demo could reach. `--rotations` draws the faults of the benchmark's T+R cell (its translation
-and rotation words and sizes) instead of its translation ones. Seeds 100000 upward, the benchmark's; one line
+and rotation words and sizes) instead of its translation ones. `--word_size` corrects by the middle of the word's size range instead
+of the true size: all that a discrete word (which carries no size) can tell a correction. Seeds 100000 upward, the benchmark's; one line
 per episode (arm, word, size, success), then the counts per arm.
 """
 
@@ -47,12 +48,15 @@ def main() -> None:
     parser.add_argument("--takeover", action="store_true",
                         help="the faulty arm replays the scripted demo (fault cancelled) instead of the policy")
     parser.add_argument("--rotations", action="store_true", help="the T+R cell's faults (rotation words too)")
+    parser.add_argument("--word_size", action="store_true",
+                        help="correct by the middle of the word's size range, not the fault's own size")
     args = parser.parse_args()
 
     policy, pre, post = load(args.policy, args.n_action_steps)
     operator = OperatorConfig(lead_steps=args.lead_steps, sight_steps=args.sight_steps)
     method = METHODS["orpa_rot_discrete" if args.rotations else "orpa_discrete"]
     failure = failure_config(BenchmarkConfig(), "action_offset", method)
+    middle = {False: (failure.magnitude_min + failure.magnitude_max) / 2, True: sum(failure.rotation_range) / 2}
     env = AlohaOrpaGymEnv(failure=failure, operator=operator, render_mode=None)
     kinematics = AlohaKinematics(*SHIFT_TOLERANCES)
     counts = Counter()
@@ -60,7 +64,10 @@ def main() -> None:
         obs, _ = env.reset(seed=seed)
         policy.reset()
         ep = env.episode
-        correct = ActionOffset(kinematics, ep.arm, -args.scale * ep.offset)
+        offset = ep.offset
+        if args.word_size:
+            offset = offset / ep.magnitude * middle[ep.direction in ROTATIONS]
+        correct = ActionOffset(kinematics, ep.arm, -args.scale * offset)
         demo = scripted_trajectory(env.task, ep.object_pose) if args.takeover else None
         arm = slice(0, 7) if ep.arm == "left" else slice(7, 14)  # its joints and gripper
         success = False
@@ -76,7 +83,7 @@ def main() -> None:
         size = f"{ep.magnitude:.3f} rad" if ep.direction in ROTATIONS else f"{ep.magnitude * 100:.1f} cm"
         print(seed, ep.arm, ep.direction, size, "success" if success else "failure")
     total = sum(n for (_, s), n in counts.items() if s)
-    print(f"earlier={args.earlier} scale={args.scale}: {total}/{args.episodes}; "
+    print(f"earlier={args.earlier} scale={args.scale} word_size={args.word_size}: {total}/{args.episodes}; "
           + ", ".join(f"{arm} {counts[arm, True]}/{counts[arm, True] + counts[arm, False]}" for arm in ("left", "right")))
 
 
