@@ -1,7 +1,8 @@
 """The most a correction that only undoes the fault can reach: an oracle that knows the fault exactly.
 
     MUJOCO_GL=egl .venv/bin/python examples/oracle_correction.py --policy <ACT checkpoint> \
-        [--episodes 50] [--earlier 0] [--scale 1.0] [--n_action_steps 50] [--sight_steps 25] [--takeover] [--rotations] [--word_size]
+        [--episodes 50] [--earlier 0] [--scale 1.0] [--n_action_steps 50] [--sight_steps 25] [--takeover] \
+        [--rotations] [--word_size]
 
 Under `action_offset`, from `--earlier` steps before the simulated operator's moment, every action of the
 policy is shifted by `-scale` times the true fault through the same IK as the fault (envs.ActionOffset), so
@@ -12,9 +13,9 @@ next chunks). `--earlier` large (e.g. 1000) removes the fault from the first ste
 moment at the grasp (see envs.operator). `--takeover` makes the faulty arm replay the scripted demo of the
 episode's object pose from the moment instead (the fault cancelled too): what a residual that brings the arm
 back onto the demo could reach. `--rotations` draws the faults of the benchmark's T+R cell (its translation
-and rotation words and sizes) instead of its translation ones. `--word_size` corrects by the middle of the word's size range instead
-of the true size: all that a discrete word (which carries no size) can tell a correction. Seeds 100000 upward, the benchmark's; one line
-per episode (arm, word, size, success), then the counts per arm.
+and rotation words and sizes) instead of its translation ones. `--word_size` corrects by the middle of the
+word's size range instead of the true size: all that a discrete word, which carries no size, tells a correction.
+Seeds 100000 upward, the benchmark's; one line per episode (arm, word, size, success), then the counts per arm.
 """
 
 from __future__ import annotations
