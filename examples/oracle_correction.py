@@ -1,6 +1,6 @@
 """The most a correction that only undoes the fault can reach: an oracle that knows the fault exactly.
 
-    MUJOCO_GL=egl .venv/bin/python examples/oracle_correction.py --policy <ACT checkpoint> \
+    MUJOCO_GL=egl .venv/bin/python examples/oracle_correction.py --policy <ACT checkpoint> [--task <gym-aloha id>] \
         [--episodes 50] [--earlier 0] [--scale 1.0] [--n_action_steps 50] [--sight_steps 25] [--takeover] \
         [--rotations] [--word_size]
 
@@ -33,12 +33,14 @@ from lerobot_orpa.envs.operator import OperatorConfig
 from lerobot_orpa.feedback import ROTATIONS
 from lerobot_orpa.kinematics import AlohaKinematics
 from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES
+from lerobot_orpa.sim import TASKS, TRANSFER_CUBE
 from lerobot_orpa.sim.scripted import scripted_trajectory
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--policy", required=True, help="a saved act folder")
+    parser.add_argument("--task", default=TRANSFER_CUBE, choices=TASKS)
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--seed", type=int, default=100_000)
     parser.add_argument("--earlier", type=int, default=0, help="steps before the operator's moment")
@@ -58,7 +60,7 @@ def main() -> None:
     method = METHODS["orpa_rot_discrete" if args.rotations else "orpa_discrete"]
     failure = failure_config(BenchmarkConfig(), "action_offset", method)
     middle = {False: (failure.magnitude_min + failure.magnitude_max) / 2, True: sum(failure.rotation_range) / 2}
-    env = AlohaOrpaGymEnv(failure=failure, operator=operator, render_mode=None)
+    env = AlohaOrpaGymEnv(task=args.task, failure=failure, operator=operator, render_mode=None)
     kinematics = AlohaKinematics(*SHIFT_TOLERANCES)
     counts = Counter()
     for seed in range(args.seed, args.seed + args.episodes):

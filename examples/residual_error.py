@@ -1,6 +1,6 @@
 """How far act_orpa's corrected command is from the exact "undo the fault", step by step, under action_offset.
 
-    MUJOCO_GL=egl .venv/bin/python examples/residual_error.py --policy <act_orpa checkpoint> \
+    MUJOCO_GL=egl .venv/bin/python examples/residual_error.py --policy <act_orpa checkpoint> [--task <gym-aloha id>] \
         [--episodes 12] [--sight_steps 25] [--steps 300] [--rotations]
 
 For every step once the simulated operator has spoken: the grip point of the command the policy sent,
@@ -27,11 +27,13 @@ from lerobot_orpa.envs.failure import FailureConfig
 from lerobot_orpa.envs.operator import OperatorConfig
 from lerobot_orpa.kinematics import AlohaKinematics
 from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES, StreamShift
+from lerobot_orpa.sim import TASKS, TRANSFER_CUBE
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--policy", required=True, help="a saved act_orpa folder")
+    parser.add_argument("--task", default=TRANSFER_CUBE, choices=TASKS)
     parser.add_argument("--episodes", type=int, default=12)
     parser.add_argument("--seed", type=int, default=100_000)
     parser.add_argument("--sight_steps", type=int, default=OperatorConfig.sight_steps)
@@ -44,7 +46,7 @@ def main() -> None:
         raise SystemExit(f"--policy is a {policy.config.type!r} checkpoint; give an act_orpa one")
     failure = (failure_config(BenchmarkConfig(), "action_offset", METHODS["orpa_rot_discrete"]) if args.rotations
                else FailureConfig(condition="action_offset"))
-    env = AlohaOrpaGymEnv(failure=failure,
+    env = AlohaOrpaGymEnv(task=args.task, failure=failure,
                           operator=OperatorConfig(sight_steps=args.sight_steps), render_mode=None)
     kinematics = AlohaKinematics(*SHIFT_TOLERANCES)  # FK is exact; the tolerances are the fault's IK
     norms, angles = [], []

@@ -53,12 +53,12 @@ PRESETS: dict[tuple[str, bool], Sizes] = {
 
 # Where a task needs another base than cube transfer's. Insertion, state tier: 1000 steps never insert and
 # chunks grasp both objects in half the episodes; 4000 steps with ACT's temporal ensembling do. The ensemble
-# leans on the newer chunks (a negative coefficient): on 50 validation seeds the 4000-step base inserted
-# 16% at ACT's usual 0.01, 72-74% at -0.02 / -0.03 and 2% at -0.1 (docs/results.md). act_orpa and act_ik
-# follow an ensembling base step by step.
+# leans on the newer chunks (a negative coefficient): on 50 validation seeds the 4000-step base of 100 demos
+# inserted 16% at ACT's usual 0.01, 72-74% at -0.02 / -0.03 and 2% at -0.1; on 200 demos, 100% at -0.03
+# (docs/results.md). act_orpa and act_ik follow an ensembling base step by step.
 TASK_SIZES: dict[tuple[str, str, bool], dict] = {
     (INSERTION, "state", False): {
-        "act_steps": 4000, "act_args": ("--policy.n_action_steps=1", "--policy.temporal_ensemble_coeff=-0.03"),
+        "demos": 200, "act_steps": 4000, "act_args": ("--policy.n_action_steps=1", "--policy.temporal_ensemble_coeff=-0.03"),
     },
 }
 
