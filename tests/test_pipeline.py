@@ -66,7 +66,8 @@ def test_bad_input_names_the_flag(kwargs, flag):
 
 def test_insertion_trains_its_own_base_and_the_flags_still_win(tmp_path):
     ensemble = ["--policy.n_action_steps=1", "--policy.temporal_ensemble_coeff=-0.03"]
-    for task, demos, steps, ensembles in (("AlohaInsertion-v0", 200, 4000, True), ("AlohaTransferCube-v0", 100, 1000, False)):
+    for task, demos, steps, ensembles in (("AlohaInsertion-v0", 200, 4000, True),
+                                          ("AlohaTransferCube-v0", 100, 1000, False)):
         cfg = resolve(PipelineConfig(task=task, output_dir=str(tmp_path)))
         act = _stage(build(cfg), "act").command()
         assert cfg.act.steps == steps and f"--steps={steps}" in act

@@ -58,7 +58,8 @@ PRESETS: dict[tuple[str, bool], Sizes] = {
 # (docs/results.md). act_orpa and act_ik follow an ensembling base step by step.
 TASK_SIZES: dict[tuple[str, str, bool], dict] = {
     (INSERTION, "state", False): {
-        "demos": 200, "act_steps": 4000, "act_args": ("--policy.n_action_steps=1", "--policy.temporal_ensemble_coeff=-0.03"),
+        "demos": 200, "act_steps": 4000,
+        "act_args": ("--policy.n_action_steps=1", "--policy.temporal_ensemble_coeff=-0.03"),
     },
 }
 
