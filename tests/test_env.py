@@ -183,6 +183,35 @@ def test_operator_with_sight_steps_speaks_once_an_error_has_lasted_that_long():
     assert spoken.index("good") + 1 == 59
 
 
+def test_operator_names_the_error_it_watched_not_the_last_steps_sag():
+    """Seen too far left for all 5 watched steps and too low (by more) for the last 2: the word is too_left,
+    where the moment's own error says too_low. Two errors seen as often: the larger one on average."""
+    from lerobot_orpa.envs.operator import SimulatedOperator
+
+    reference = np.tile([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0], (100, 1))
+    quat = reference[0, 3:]
+    op = SimulatedOperator(OperatorConfig(lead_steps=40, sight_steps=5))
+    for sag, word in ((lambda t: -0.03 if t >= 4 else 0.0, "too_left"), (lambda t: -0.03, "too_low")):
+        op.reset("left", reference, 99, np.random.default_rng(0))
+        for t in range(1, 8):
+            fb = op.observe(t, np.array([-0.02, 0.0, sag(t)]), quat)
+        assert op.judge_step == 5 and fb.token == word
+        assert op._word(np.array([-0.02, 0.0, sag(5), 0, 0, 0])) == "too_low"  # the moment alone
+
+
+def test_continuous_operator_sizes_the_error_it_watched():
+    """2 cm left for 3 watched steps, 3 cm for the last 2: "2.4 cm too left", not the moment's 3 cm."""
+    from lerobot_orpa.envs.operator import SimulatedOperator
+
+    reference = np.tile([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0], (100, 1))
+    op = SimulatedOperator(OperatorConfig(mode="continuous", lead_steps=40, sight_steps=5))
+    op.reset("left", reference, 99, np.random.default_rng(0))
+    for t in range(1, 7):
+        fb = op.observe(t, np.array([-0.02 if t <= 3 else -0.03, 0.0, 0.0]), reference[0, 3:])
+    assert fb.token == "too_left"
+    np.testing.assert_allclose(fb.vector, [-0.024, 0, 0, 0, 0, 0], atol=1e-7)
+
+
 @pytest.mark.parametrize("vector, expected", [("named", [-0.02, 0, 0]), ("full", [-0.02, 0.006, -0.008])])
 def test_continuous_operator_gives_the_word_with_its_size_or_the_whole_error(vector, expected):
     """`named`: the word's direction times the error along it (the other axes are within tolerance, as a

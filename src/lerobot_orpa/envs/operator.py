@@ -10,14 +10,19 @@ When: `lead_steps` steps before the reference closes that arm's gripper, the ope
 speaks `delay_steps` later. The default 40 is where the gripper has ended its approach and hovers before
 going in (cube transfer: right arm at step 91, 10 cm above the cube; left arm at 251, 12 cm back of it).
 At 20 the gripper is halfway down to the cube, and a correction has 20 steps before the fingers reach it.
-With `sight_steps` > 0 (default 25, half a second) the moment comes earlier once the error has been
+With `sight_steps` > 0 (default 40, 0.8 s) the moment comes earlier once the error has been
 nameable for that many steps in a row: a person names what they have watched go wrong for a while, not a
-blip, and before ACT's next chunk has copied the displaced arm (docs/results.md).
-The word is feedback.token_for_error of the error (+ Gaussian noise) with the tolerances below (`good`
-when within them). In `continuous` mode the vector is a direction with a magnitude: the word's direction
-times the error along it (`vector="named"`, what a person says: "2.3 cm too left", and the form corrective
-data is labelled in), or the whole error (`vector="full"`, which also holds the base's own deviations from
-the reference on the other axes: 0.85 cm from the fault on average against 0.41 cm, docs/results.md).
+blip, and before ACT's next chunk (step 50) has copied the displaced arm (docs/results.md).
+The word is the one whose error the operator saw beyond its tolerance in most of those `sight_steps`
+steps (ties: the larger mean error along it), `good` if none was; with sight_steps 0 it is
+feedback.token_for_error of the error at the moment. Why not the moment's own error: leaving home, the
+base's arm sags up to 2.5 cm below the reference, so at one step a sideways fault can be the smaller error
+though it has been there all along (insertion, docs/results.md session 15). Gaussian noise is added to what
+it sees, one draw per judgement. In `continuous` mode the vector is a direction with a magnitude, from the
+mean error over the watched steps (the moment's with sight_steps 0): the word's direction times the error
+along it (`vector="named"`, what a person says: "2.3 cm too left", and the form corrective data is labelled
+in), or the whole error (`vector="full"`, which also holds the base's own deviations from the reference on
+the other axes; docs/results.md).
 In `discrete` mode the vector is zeros.
 The arm is the faulty one.
 The env's observation holds the last utterance until the next one (a latched channel, as a key pressed at
@@ -29,6 +34,7 @@ falls silent once the error is gone or has changed direction. Under the `none` c
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,7 +54,7 @@ class OperatorConfig:
     tolerance: float = 0.01
     rotation_tolerance: float = 0.1
     lead_steps: int = 40
-    sight_steps: int = 25
+    sight_steps: int = 40
     delay_steps: int = 0
     noise_std: float = 0.0
     rotation_noise_std: float = 0.0
@@ -98,6 +104,7 @@ class SimulatedOperator:
         self._arm, self._reference, self._grasp, self._rng = arm, reference, grasp, rng
         self.judge_step = max(1, grasp - self.config.lead_steps)
         self._visible_for = 0
+        self._watched: deque[np.ndarray] = deque(maxlen=self.config.sight_steps)
         self._pending: tuple[int, Feedback] | None = None
         self._next_check: int | None = None
 
@@ -110,13 +117,27 @@ class SimulatedOperator:
         return pose_error(pos, quat, ref[:3], ref[3:])
 
     def _judge(self, t: int, pos, quat) -> tuple[str, np.ndarray]:
-        error = self.error(t, pos, quat)
+        """(word, error): from the watched steps, their mean error; with sight_steps 0, the moment's."""
         c = self.config
-        error += np.concatenate(
+        noise = np.concatenate(
             [self._rng.normal(0, c.noise_std, 3) if c.noise_std else np.zeros(3),
              self._rng.normal(0, c.rotation_noise_std, 3) if c.rotation_noise_std else np.zeros(3)]
         )
-        return self._word(error), error
+        if not self._watched:
+            error = self.error(t, pos, quat) + noise
+            return self._word(error), error
+        watched = np.stack(self._watched) + noise
+        return self._lasting_word(watched), watched.mean(axis=0)
+
+    def _lasting_word(self, errors: np.ndarray) -> str:
+        """The word beyond its tolerance in the most of `errors` (T, 6) (ties: the larger mean), else `good`."""
+        tolerances = np.repeat([self.config.tolerance, self.config.rotation_tolerance], 3)
+        along = (errors / tolerances) @ np.stack([DIRECTIONS[w] for w in DIRECTIONS]).T  # (T, words)
+        seen = (along > 1.0).sum(axis=0)
+        if seen.max() == 0:
+            return "good"
+        ties = np.flatnonzero(seen == seen.max())
+        return list(DIRECTIONS)[ties[np.argmax(along.mean(axis=0)[ties])]]
 
     def _utterance(self, token: str, error: np.ndarray) -> Feedback:
         arm = ARM_ID[self._arm]
@@ -133,9 +154,13 @@ class SimulatedOperator:
         return token_for_error(nameable, self.config.tolerance, self.config.rotation_tolerance)
 
     def _watch(self, t: int, pos, quat) -> None:
-        """Moves the moment up to t once the true error has been nameable (not `good`) for sight_steps steps."""
-        seen = self._word(self.error(t, pos, quat)) != "good"
-        self._visible_for = self._visible_for + 1 if seen else 0
+        """Keeps the last sight_steps errors; moves the moment up to t once the error has been nameable (not
+        `good`) for sight_steps steps in a row."""
+        error = self.error(t, pos, quat)
+        self._watched.append(error)
+        if t >= self.judge_step:
+            return
+        self._visible_for = self._visible_for + 1 if self._word(error) != "good" else 0
         if self._visible_for >= self.config.sight_steps:
             self.judge_step = t
 
@@ -144,7 +169,7 @@ class SimulatedOperator:
         if self._silent:
             return self.feedback
         c = self.config
-        if c.sight_steps and self.n_feedback == 0 and self._pending is None and t < self.judge_step:
+        if c.sight_steps and (t <= self.judge_step or (c.repeat_every and t <= self._grasp)):
             self._watch(t, pos, quat)
         if t == self.judge_step:
             self._pending = (t + c.delay_steps, self._utterance(*self._judge(t, pos, quat)))

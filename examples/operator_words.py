@@ -1,0 +1,63 @@
+"""How often the simulated operator names the fault's own word: the benchmark's faults, on the base policy.
+
+    MUJOCO_GL=egl .venv/bin/python examples/operator_words.py --policy <ACT checkpoint> [--task <gym-aloha id>] \
+        [--episodes 200] [--sight_steps 40] [--lead_steps 40] [--rotations]
+
+A wrong word is a correction the wrong way whatever the residual learned, so this bounds every feedback row of
+the benchmark. Each episode runs the base policy under the benchmark's `action_offset` draws (seeds 100000
+upward; `--rotations`: the T+R cell's) until the operator has spoken; before it speaks, ACT+ORPA and ACT+IK
+act as the base does. One line per wrong word (seed, arm, fault, size, moment, word), then the count per
+(arm, fault word).
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import Counter
+
+from _policy import action, load
+
+from lerobot_orpa.benchmark.config import METHODS, BenchmarkConfig
+from lerobot_orpa.benchmark.run import failure_config
+from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
+from lerobot_orpa.envs.operator import OperatorConfig
+from lerobot_orpa.sim import TASKS, TRANSFER_CUBE
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--policy", required=True, help="a saved act folder")
+    parser.add_argument("--task", default=TRANSFER_CUBE, choices=TASKS)
+    parser.add_argument("--episodes", type=int, default=200)
+    parser.add_argument("--seed", type=int, default=100_000)
+    parser.add_argument("--lead_steps", type=int, default=OperatorConfig.lead_steps)
+    parser.add_argument("--sight_steps", type=int, default=OperatorConfig.sight_steps)
+    parser.add_argument("--rotations", action="store_true", help="the T+R cell's faults (rotation words too)")
+    args = parser.parse_args()
+
+    policy, pre, post = load(args.policy)
+    method = METHODS["orpa_rot_discrete" if args.rotations else "orpa_discrete"]
+    env = AlohaOrpaGymEnv(task=args.task, failure=failure_config(BenchmarkConfig(), "action_offset", method),
+                          operator=OperatorConfig(lead_steps=args.lead_steps, sight_steps=args.sight_steps),
+                          render_mode=None)
+    right, total = Counter(), Counter()
+    for seed in range(args.seed, args.seed + args.episodes):
+        obs, _ = env.reset(seed=seed)
+        policy.reset()
+        ep = env.episode
+        for _ in range(400):  # the operator speaks by the reference grasp at the latest
+            obs, _, _, _, info = env.step(action(policy, pre, post, env, obs))
+            if env.operator.n_feedback or info["physics_error"]:
+                break
+        word = env.operator.feedback.token
+        key = f"{ep.arm}/{ep.direction}"
+        total[key] += 1
+        right[key] += word == ep.direction
+        if word != ep.direction:
+            print(seed, key, f"{ep.magnitude:.3f}", f"moment {env.operator.judge_step}", "said", word)
+    print(f"sight_steps={args.sight_steps} lead_steps={args.lead_steps}: the fault's word in "
+          f"{sum(right.values())}/{args.episodes}; " + ", ".join(f"{k} {right[k]}/{n}" for k, n in sorted(total.items())))
+
+
+if __name__ == "__main__":
+    main()
