@@ -130,7 +130,7 @@ class SimulatedOperator:
         return self._lasting_word(watched), watched.mean(axis=0)
 
     def _lasting_word(self, errors: np.ndarray) -> str:
-        """The word beyond its tolerance in the most of `errors` (T, 6) (ties: the larger mean), else `good`."""
+        """The word beyond its tolerance in most of `errors` (T, 6) (ties: the larger mean), else `good`."""
         tolerances = np.repeat([self.config.tolerance, self.config.rotation_tolerance], 3)
         along = (errors / tolerances) @ np.stack([DIRECTIONS[w] for w in DIRECTIONS]).T  # (T, words)
         seen = (along > 1.0).sum(axis=0)
