@@ -1,5 +1,6 @@
-"""What the diagnostic examples share: a saved policy with its processors, and its action for one env step
-through the same preprocessing lerobot-eval uses (one env, batch of 1)."""
+"""What the diagnostic examples share: a saved policy with its processors, its action for one env step
+through the same preprocessing lerobot-eval uses (one env, batch of 1), and the benchmark's action_offset
+cell as one env with its flags."""
 
 from __future__ import annotations
 
@@ -10,6 +11,11 @@ from lerobot.envs.utils import preprocess_observation
 from lerobot.policies.factory import get_policy_class, make_pre_post_processors
 
 import lerobot_orpa  # noqa: F401  (registers act_orpa, act_ik, aloha_orpa)
+from lerobot_orpa.benchmark.config import METHODS, BenchmarkConfig
+from lerobot_orpa.benchmark.run import failure_config
+from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
+from lerobot_orpa.envs.operator import OperatorConfig
+from lerobot_orpa.sim import TASKS, TRANSFER_CUBE
 
 
 def load(path: str, n_action_steps: int | None = None):
@@ -32,3 +38,21 @@ def action(policy, pre, post, env, obs) -> np.ndarray:
     batch["task"] = [env.task_description]
     with torch.inference_mode():
         return post(policy.select_action(pre(batch)))[0].numpy()
+
+
+def add_fault_args(parser, episodes: int) -> None:
+    """--task, --episodes, --seed (the benchmark's 100000 upward), the operator's moment and --rotations."""
+    parser.add_argument("--task", default=TRANSFER_CUBE, choices=TASKS)
+    parser.add_argument("--episodes", type=int, default=episodes)
+    parser.add_argument("--seed", type=int, default=100_000)
+    parser.add_argument("--lead_steps", type=int, default=OperatorConfig.lead_steps)
+    parser.add_argument("--sight_steps", type=int, default=OperatorConfig.sight_steps)
+    parser.add_argument("--rotations", action="store_true", help="the T+R cell's faults (rotation words too)")
+
+
+def fault_env(args) -> AlohaOrpaGymEnv:
+    """The benchmark's action_offset draws (its T+R cell's with --rotations) on --task, a discrete operator."""
+    method = METHODS["orpa_rot_discrete" if args.rotations else "orpa_discrete"]
+    return AlohaOrpaGymEnv(task=args.task, failure=failure_config(BenchmarkConfig(), "action_offset", method),
+                           operator=OperatorConfig(lead_steps=args.lead_steps, sight_steps=args.sight_steps),
+                           render_mode=None)

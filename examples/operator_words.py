@@ -15,31 +15,17 @@ from __future__ import annotations
 import argparse
 from collections import Counter
 
-from _policy import action, load
-
-from lerobot_orpa.benchmark.config import METHODS, BenchmarkConfig
-from lerobot_orpa.benchmark.run import failure_config
-from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
-from lerobot_orpa.envs.operator import OperatorConfig
-from lerobot_orpa.sim import TASKS, TRANSFER_CUBE
+from _policy import action, add_fault_args, fault_env, load
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--policy", required=True, help="a saved act folder")
-    parser.add_argument("--task", default=TRANSFER_CUBE, choices=TASKS)
-    parser.add_argument("--episodes", type=int, default=200)
-    parser.add_argument("--seed", type=int, default=100_000)
-    parser.add_argument("--lead_steps", type=int, default=OperatorConfig.lead_steps)
-    parser.add_argument("--sight_steps", type=int, default=OperatorConfig.sight_steps)
-    parser.add_argument("--rotations", action="store_true", help="the T+R cell's faults (rotation words too)")
+    add_fault_args(parser, episodes=200)
     args = parser.parse_args()
 
     policy, pre, post = load(args.policy)
-    method = METHODS["orpa_rot_discrete" if args.rotations else "orpa_discrete"]
-    env = AlohaOrpaGymEnv(task=args.task, failure=failure_config(BenchmarkConfig(), "action_offset", method),
-                          operator=OperatorConfig(lead_steps=args.lead_steps, sight_steps=args.sight_steps),
-                          render_mode=None)
+    env = fault_env(args)
     right, total = Counter(), Counter()
     for seed in range(args.seed, args.seed + args.episodes):
         obs, _ = env.reset(seed=seed)

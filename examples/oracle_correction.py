@@ -23,44 +23,32 @@ from __future__ import annotations
 import argparse
 from collections import Counter
 
-from _policy import action, load
+from _policy import action, add_fault_args, fault_env, load
 
-from lerobot_orpa.benchmark.config import METHODS, BenchmarkConfig
-from lerobot_orpa.benchmark.run import failure_config
-from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
 from lerobot_orpa.envs.failure import ActionOffset
-from lerobot_orpa.envs.operator import OperatorConfig
 from lerobot_orpa.feedback import ROTATIONS
 from lerobot_orpa.kinematics import AlohaKinematics
 from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES
-from lerobot_orpa.sim import TASKS, TRANSFER_CUBE
 from lerobot_orpa.sim.scripted import scripted_trajectory
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--policy", required=True, help="a saved act folder")
-    parser.add_argument("--task", default=TRANSFER_CUBE, choices=TASKS)
-    parser.add_argument("--episodes", type=int, default=50)
-    parser.add_argument("--seed", type=int, default=100_000)
+    add_fault_args(parser, episodes=50)
     parser.add_argument("--earlier", type=int, default=0, help="steps before the operator's moment")
     parser.add_argument("--scale", type=float, default=1.0, help="correction / fault")
-    parser.add_argument("--lead_steps", type=int, default=OperatorConfig.lead_steps)
-    parser.add_argument("--sight_steps", type=int, default=OperatorConfig.sight_steps)
     parser.add_argument("--n_action_steps", type=int, default=None, help="the policy's, unless given")
     parser.add_argument("--takeover", action="store_true",
                         help="the faulty arm replays the scripted demo (fault cancelled) instead of the policy")
-    parser.add_argument("--rotations", action="store_true", help="the T+R cell's faults (rotation words too)")
     parser.add_argument("--word_size", action="store_true",
                         help="correct by the middle of the word's size range, not the fault's own size")
     args = parser.parse_args()
 
     policy, pre, post = load(args.policy, args.n_action_steps)
-    operator = OperatorConfig(lead_steps=args.lead_steps, sight_steps=args.sight_steps)
-    method = METHODS["orpa_rot_discrete" if args.rotations else "orpa_discrete"]
-    failure = failure_config(BenchmarkConfig(), "action_offset", method)
+    env = fault_env(args)
+    failure = env.failure
     middle = {False: (failure.magnitude_min + failure.magnitude_max) / 2, True: sum(failure.rotation_range) / 2}
-    env = AlohaOrpaGymEnv(task=args.task, failure=failure, operator=operator, render_mode=None)
     kinematics = AlohaKinematics(*SHIFT_TOLERANCES)
     counts = Counter()
     for seed in range(args.seed, args.seed + args.episodes):

@@ -18,36 +18,23 @@ import argparse
 
 import numpy as np
 import torch
-from _policy import action, load
+from _policy import action, add_fault_args, fault_env, load
 
-from lerobot_orpa.benchmark.config import METHODS, BenchmarkConfig
-from lerobot_orpa.benchmark.run import failure_config
-from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
-from lerobot_orpa.envs.failure import FailureConfig
-from lerobot_orpa.envs.operator import OperatorConfig
 from lerobot_orpa.kinematics import AlohaKinematics
 from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES, StreamShift
-from lerobot_orpa.sim import TASKS, TRANSFER_CUBE
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--policy", required=True, help="a saved act_orpa folder")
-    parser.add_argument("--task", default=TRANSFER_CUBE, choices=TASKS)
-    parser.add_argument("--episodes", type=int, default=12)
-    parser.add_argument("--seed", type=int, default=100_000)
-    parser.add_argument("--sight_steps", type=int, default=OperatorConfig.sight_steps)
+    add_fault_args(parser, episodes=12)
     parser.add_argument("--steps", type=int, default=300, help="steps per episode looked at")
-    parser.add_argument("--rotations", action="store_true", help="the T+R cell's faults (rotation words too)")
     args = parser.parse_args()
 
     policy, pre, post = load(args.policy)
     if policy.config.type != "act_orpa":
         raise SystemExit(f"--policy is a {policy.config.type!r} checkpoint; give an act_orpa one")
-    failure = (failure_config(BenchmarkConfig(), "action_offset", METHODS["orpa_rot_discrete"]) if args.rotations
-               else FailureConfig(condition="action_offset"))
-    env = AlohaOrpaGymEnv(task=args.task, failure=failure,
-                          operator=OperatorConfig(sight_steps=args.sight_steps), render_mode=None)
+    env = fault_env(args)
     kinematics = AlohaKinematics(*SHIFT_TOLERANCES)  # FK is exact; the tolerances are the fault's IK
     norms, angles = [], []
     for seed in range(args.seed, args.seed + args.episodes):

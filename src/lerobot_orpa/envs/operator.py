@@ -42,6 +42,8 @@ import numpy as np
 from lerobot_orpa.feedback import ARM_ID, DIRECTIONS, NO_FEEDBACK, Feedback, token_for_error
 
 OPERATOR_MODES = ("discrete", "continuous")
+_WORDS = list(DIRECTIONS)
+_AXES = np.stack([DIRECTIONS[w] for w in _WORDS]).astype(np.float64)  # (words, 6)
 VECTORS = ("named", "full")
 
 
@@ -123,21 +125,20 @@ class SimulatedOperator:
             [self._rng.normal(0, c.noise_std, 3) if c.noise_std else np.zeros(3),
              self._rng.normal(0, c.rotation_noise_std, 3) if c.rotation_noise_std else np.zeros(3)]
         )
-        if not self._watched:
-            error = self.error(t, pos, quat) + noise
-            return self._word(error), error
-        watched = np.stack(self._watched) + noise
-        return self._lasting_word(watched), watched.mean(axis=0)
+        seen = np.stack(self._watched) if self._watched else self.error(t, pos, quat)[None]
+        seen = seen + noise
+        return self._lasting_word(seen), seen.mean(axis=0)
 
     def _lasting_word(self, errors: np.ndarray) -> str:
-        """The word beyond its tolerance in most of `errors` (T, 6) (ties: the larger mean), else `good`."""
+        """The word beyond its tolerance in most of `errors` (T, 6) (ties: the larger mean), else `good`. For
+        one error it is token_for_error's word (no roll word)."""
         tolerances = np.repeat([self.config.tolerance, self.config.rotation_tolerance], 3)
-        along = (errors / tolerances) @ np.stack([DIRECTIONS[w] for w in DIRECTIONS]).T  # (T, words)
+        along = (errors / tolerances) @ _AXES.T  # (T, words)
         seen = (along > 1.0).sum(axis=0)
         if seen.max() == 0:
             return "good"
         ties = np.flatnonzero(seen == seen.max())
-        return list(DIRECTIONS)[ties[np.argmax(along.mean(axis=0)[ties])]]
+        return _WORDS[ties[np.argmax(along.mean(axis=0)[ties])]]
 
     def _utterance(self, token: str, error: np.ndarray) -> Feedback:
         arm = ARM_ID[self._arm]
