@@ -50,9 +50,10 @@ def add_fault_args(parser, episodes: int) -> None:
     parser.add_argument("--rotations", action="store_true", help="the T+R cell's faults (rotation words too)")
 
 
-def fault_env(args) -> AlohaOrpaGymEnv:
-    """The benchmark's action_offset draws (its T+R cell's with --rotations) on --task, a discrete operator."""
+def fault_env(args, **operator) -> AlohaOrpaGymEnv:
+    """The benchmark's action_offset draws (its T+R cell's with --rotations) on --task; a discrete operator
+    unless `operator` (OperatorConfig fields) says otherwise."""
     method = METHODS["orpa_rot_discrete" if args.rotations else "orpa_discrete"]
+    operator = OperatorConfig(lead_steps=args.lead_steps, sight_steps=args.sight_steps, **operator)
     return AlohaOrpaGymEnv(task=args.task, failure=failure_config(BenchmarkConfig(), "action_offset", method),
-                           operator=OperatorConfig(lead_steps=args.lead_steps, sight_steps=args.sight_steps),
-                           render_mode=None)
+                           operator=operator, render_mode=None)

@@ -2,7 +2,7 @@
 
     MUJOCO_GL=egl .venv/bin/python examples/oracle_correction.py --policy <ACT checkpoint> [--task <gym-aloha id>] \
         [--episodes 50] [--earlier 0] [--scale 1.0] [--n_action_steps 50] [--sight_steps 25] [--takeover] \
-        [--rotations] [--word_size]
+        [--rotations] [--word_size | --said_size]
 
 Under `action_offset`, from `--earlier` steps before the simulated operator's moment, every action of the
 policy is shifted by `-scale` times the true fault through the same IK as the fault (envs.ActionOffset), so
@@ -15,6 +15,8 @@ episode's object pose from the moment instead (the fault cancelled too): what a 
 back onto the demo could reach. `--rotations` draws the faults of the benchmark's T+R cell (its translation
 and rotation words and sizes) instead of its translation ones. `--word_size` corrects by the middle of the
 word's size range instead of the true size: all that a discrete word, which carries no size, tells a correction.
+`--said_size` corrects by what a continuous operator says (its `named` vector), from the step after it speaks:
+all that continuous feedback tells a correction.
 Seeds 100000 upward, the benchmark's; one line per episode (arm, word, size, success), then the counts per arm.
 """
 
@@ -23,6 +25,7 @@ from __future__ import annotations
 import argparse
 from collections import Counter
 
+import numpy as np
 from _policy import action, add_fault_args, fault_env, load
 
 from lerobot_orpa.envs.failure import ActionOffset
@@ -43,10 +46,15 @@ def main() -> None:
                         help="the faulty arm replays the scripted demo (fault cancelled) instead of the policy")
     parser.add_argument("--word_size", action="store_true",
                         help="correct by the middle of the word's size range, not the fault's own size")
+    parser.add_argument("--said_size", action="store_true",
+                        help="correct by the continuous operator's vector, from when it speaks")
     args = parser.parse_args()
+    if args.said_size and (args.word_size or args.takeover or args.earlier):
+        parser.error("--said_size corrects from when the operator speaks, by what it says; drop --word_size, "
+                     "--takeover and --earlier")
 
     policy, pre, post = load(args.policy, args.n_action_steps)
-    env = fault_env(args)
+    env = fault_env(args, mode="continuous") if args.said_size else fault_env(args)
     failure = env.failure
     middle = {False: (failure.magnitude_min + failure.magnitude_max) / 2, True: sum(failure.rotation_range) / 2}
     kinematics = AlohaKinematics(*SHIFT_TOLERANCES)
@@ -58,23 +66,27 @@ def main() -> None:
         offset = ep.offset
         if args.word_size:
             offset = offset / ep.magnitude * middle[ep.direction in ROTATIONS]
-        correct = ActionOffset(kinematics, ep.arm, -args.scale * offset)
+        correct = None if args.said_size else ActionOffset(kinematics, ep.arm, -args.scale * offset)
         demo = scripted_trajectory(env.task, ep.object_pose) if args.takeover else None
         arm = slice(0, 7) if ep.arm == "left" else slice(7, 14)  # its joints and gripper
         success = False
         for t in range(400):
             a = action(policy, pre, post, env, obs)
+            if correct is None and env.operator.n_feedback:
+                said = env.operator.feedback.vector.astype(np.float64)
+                correct = ActionOffset(kinematics, ep.arm, -args.scale * said)
             start = env.operator.judge_step - args.earlier  # the operator may move its moment up (sight_steps)
             if demo is not None and t >= start:
                 a[arm] = demo[t, arm]
-            obs, _, success, _, _ = env.step(correct(a) if t >= start else a)
+            obs, _, success, _, _ = env.step(correct(a) if correct is not None and t >= start else a)
             if success:
                 break
         counts[ep.arm, success] += 1
         size = f"{ep.magnitude:.3f} rad" if ep.direction in ROTATIONS else f"{ep.magnitude * 100:.1f} cm"
         print(seed, ep.arm, ep.direction, size, "success" if success else "failure")
     total = sum(n for (_, s), n in counts.items() if s)
-    print(f"earlier={args.earlier} scale={args.scale} word_size={args.word_size}: {total}/{args.episodes}; "
+    print(f"earlier={args.earlier} scale={args.scale} word_size={args.word_size} said_size={args.said_size}: "
+          f"{total}/{args.episodes}; "
           + ", ".join(f"{arm} {counts[arm, True]}/{counts[arm, True] + counts[arm, False]}" for arm in ("left", "right")))
 
 

@@ -410,3 +410,37 @@ def test_relative_weighting_counts_every_sample_as_the_share_of_its_perturbation
 def test_an_unknown_loss_names_the_flag(base):
     with pytest.raises(ValueError, match="policy.loss='huber'; use one of"):
         ActOrpaConfig(base_policy_path=str(base), loss="huber", device="cpu")
+
+
+def test_size_noise_moves_only_the_said_components_and_only_in_training(base):
+    from lerobot_orpa.feedback import PERTURBED_ACTION
+
+    cfg = orpa_config(base, base_chunk_source="dataset", feedback_mode="continuous", feedback_size_noise=[0.01, 0.1])
+    policy = ActOrpaPolicy(cfg)
+    pre, _ = make_act_orpa_pre_post_processors(cfg)
+    said = [Feedback.directional("too_left", 0.02), Feedback.directional("too_cw", 0.2)]
+    n = 400
+    frames = [with_feedback({**observations(1)[0], PERTURBED_ACTION: torch.zeros(1, 10, STATE_DIM),
+                             "action": torch.zeros(1, 10, STATE_DIM)}, said[i % 2]) for i in range(n)]
+    batch = pre({k: torch.cat([f[k] if f[k].ndim > 1 else f[k][None] for f in frames]) for k in frames[0]})
+    batch["action_is_pad"] = torch.zeros(n, 10, dtype=torch.bool)
+    seen = []
+    policy.encoder.register_forward_pre_hook(lambda module, args: seen.append(args[1].clone()))
+    given = torch.stack([torch.from_numpy(said[i % 2].vector) for i in range(n)])
+
+    policy.train()
+    policy.forward(batch)
+    noise = seen[-1] - given
+    assert torch.count_nonzero(noise[given == 0]) == 0  # the components nobody said stay zero
+    assert noise[0::2, 0].std().item() == pytest.approx(0.01, rel=0.2)  # metres on the translation
+    assert noise[1::2, 5].std().item() == pytest.approx(0.1, rel=0.2)  # radians on the turn
+    policy.eval()
+    policy.forward(batch)
+    torch.testing.assert_close(seen[-1], given)
+    discrete = ActOrpaPolicy(orpa_config(base, base_chunk_source="dataset", feedback_size_noise=[0.01, 0.1]))
+    discrete.encoder.register_forward_pre_hook(lambda module, args: seen.append(args[1].clone()))
+    discrete.train()
+    discrete.forward(batch)
+    torch.testing.assert_close(seen[-1], given)  # a discrete encoder reads no size: nothing drawn
+    with pytest.raises(ValueError, match="policy.feedback_size_noise"):
+        ActOrpaConfig(base_policy_path=str(base), feedback_size_noise=[0.01], device="cpu")

@@ -60,7 +60,7 @@ def checkpoints(tmp_path_factory) -> dict[str, dict[str, str]]:
         d = root / task
         act = make_tiny_act(d / "act", chunk_size=10, env_dim=env_dim)
         ck = {"act": act}
-        for key in ("orpa_discrete", "orpa_continuous", "orpa_rot_discrete"):
+        for key in ("orpa_discrete", "orpa_continuous", "orpa_rot_discrete", "orpa_rot_continuous"):
             ck[key] = make_orpa(act, d / key, METHODS[key].feedback)
         for key in ("ik_discrete", "ik_continuous"):
             ck[key] = make_checkpoint(MakeCheckpointConfig(base=str(act), out=str(d / key),
@@ -234,7 +234,7 @@ def test_quick_benchmark_writes_every_cell(checkpoints, tmp_path):
             assert (e["success"], e["sum_reward"]) == act[e["seed"]], e
     shifted = [e for e in episodes if e["condition"] != "none"]
     assert all(0.02 <= e["magnitude"] <= 0.03 for e in shifted if e["unit"] == "m")
-    assert not any(e["unit"] == "rad" for e in shifted if e["method"] != "orpa_rot_discrete")
+    assert not any(e["unit"] == "rad" for e in shifted if not METHODS[e["method"]].rotation)
 
 
 @pytest.mark.slow

@@ -73,6 +73,8 @@ def test_insertion_trains_its_own_base_and_the_flags_still_win(tmp_path):
         assert cfg.act.steps == steps and f"--steps={steps}" in act
         assert f"--num_episodes={demos}" in _stage(build(cfg), "demos").command()
         assert all((flag in act) == ensembles for flag in ensemble)
+        orpa = _stage(build(cfg), "orpa_continuous").command()
+        assert ("--policy.feedback_size_noise=[0.007,0.0]" in orpa) == ensembles  # insertion's said sizes
     mine = resolve(PipelineConfig(task="AlohaInsertion-v0", act=ActConfig(steps=9, args=["--policy.n_action_steps=5"])))
     act = _stage(build(mine), "act").command()
     assert "--steps=9" in act and act[-1] == "--policy.n_action_steps=5"  # lerobot-train: the last flag wins

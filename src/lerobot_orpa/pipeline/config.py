@@ -56,10 +56,15 @@ PRESETS: dict[tuple[str, bool], Sizes] = {
 # leans on the newer chunks (a negative coefficient): on 50 validation seeds the 4000-step base of 100 demos
 # inserted 16% at ACT's usual 0.01, 72-74% at -0.02 / -0.03 and 2% at -0.1; on 200 demos, 100% at -0.03
 # (docs/results.md). act_orpa and act_ik follow an ensembling base step by step.
+# The continuous ORPA learns sizes said 7 mm off: the operator's insertion sizes are 0.58 cm off the fault on
+# average (its base's path lies off the reference's along y), and with the noise it went from 88% to 98%;
+# on cube transfer (0.40 cm) 191 and 189 of 200 without and with, so it stays off there (docs/results.md,
+# session 16). A discrete ORPA reads no size, and the flag changes nothing in it.
 TASK_SIZES: dict[tuple[str, str, bool], dict] = {
     (INSERTION, "state", False): {
         "demos": 200, "act_steps": 4000,
         "act_args": ("--policy.n_action_steps=1", "--policy.temporal_ensemble_coeff=-0.03"),
+        "orpa_args": ("--policy.feedback_size_noise=[0.007,0.0]",),
     },
 }
 

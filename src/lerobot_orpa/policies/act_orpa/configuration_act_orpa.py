@@ -32,6 +32,10 @@ class ActOrpaConfig(FrozenACTConfig):
         base on the batch (the paper's Algorithm 2); `dataset` reads the recorded perturbed chunk
         (`observation.perturbed_action`) and needs no base forward.
     feedback_vector_scale: metres / radians per unit of the encoder's input, so a 2 cm error is O(1).
+    feedback_size_noise: (m, rad) standard deviation of Gaussian noise added in training to each given
+        component of the vector (translation, rotation), so that the updater learns what a size said with
+        that error means rather than trusting it exactly. On insertion the simulated operator's size is
+        0.58 cm off the fault on average, more than a word's middle size (docs/results.md, session 16).
     loss: `mse`, the paper's, or `l1`, ACT's own: with turns in the data (targets of 1-3 rad against a
         translation's 0.1) a squared loss lets the turns outweigh the translations by their square.
     loss_weighting: `none`, or `relative`: each sample's loss divided by its zero residual's, so every sample
@@ -51,6 +55,7 @@ class ActOrpaConfig(FrozenACTConfig):
     feedback_hidden_dim: int = 128
     feedback_output_dim: int = 64
     feedback_vector_scale: list[float] = field(default_factory=lambda: [0.05, 0.05, 0.05, 0.5, 0.5, 0.5])
+    feedback_size_noise: list[float] = field(default_factory=lambda: [0.0, 0.0])
 
     updater_dim: int = 128
     updater_layers: int = 2
@@ -92,6 +97,10 @@ class ActOrpaConfig(FrozenACTConfig):
             )
         if len(self.feedback_vector_scale) != 6 or min(self.feedback_vector_scale) <= 0:
             raise ValueError("policy.feedback_vector_scale needs 6 positive values (m, m, m, rad, rad, rad)")
+        if len(self.feedback_size_noise) != 2 or min(self.feedback_size_noise) < 0:
+            raise ValueError(
+                f"policy.feedback_size_noise={self.feedback_size_noise}; give 2 values >= 0: metres, radians"
+            )
 
     @property
     def base_chunk_size(self) -> int:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import torch
 from lerobot.policies.pretrained import PreTrainedPolicy
@@ -276,6 +276,16 @@ class ActOrpaPolicy(PreTrainedPolicy):
         """The frozen base's own (normalized) action for the step select_action last returned, before the residual."""
         return self._chunk[:, self._step - 1]
 
+    def _said_with_noise(self, feedback: FeedbackBatch) -> FeedbackBatch:
+        """In train mode only: policy.feedback_size_noise on each given component of the vector (a discrete
+        encoder reads no vector, so it draws none)."""
+        if not self.training or self.config.feedback_mode == "discrete" or not any(self.config.feedback_size_noise):
+            return feedback
+        m, rad = self.config.feedback_size_noise
+        std = torch.tensor([m, m, m, rad, rad, rad], device=feedback.vector.device)
+        noise = torch.randn_like(feedback.vector) * std * (feedback.vector != 0)
+        return replace(feedback, vector=feedback.vector + noise)
+
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
         """policy.loss (MSE or L1) of base chunk + residual against the reference chunk, in joint units, over
         valid steps of samples with feedback."""
@@ -301,7 +311,7 @@ class ActOrpaPolicy(PreTrainedPolicy):
             with torch.no_grad():
                 base_chunk, maps = self._base_chunk(batch)
         target = batch[ACTION]
-        feedback = read_feedback(batch, target.shape[0], target.device)
+        feedback = self._said_with_noise(read_feedback(batch, target.shape[0], target.device))
         residual = self._residual(feedback, base_chunk, self._context_of(batch, maps))
         valid = ~batch["action_is_pad"] & feedback.given[:, None]
         n_valid = valid.sum().clamp_min(1)
