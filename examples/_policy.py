@@ -40,6 +40,18 @@ def action(policy, pre, post, env, obs) -> np.ndarray:
         return post(policy.select_action(pre(batch)))[0].numpy()
 
 
+def until_spoken(policy, pre, post, env, seed: int):
+    """Resets env and policy to `seed` and runs the policy until the operator first speaks, the episode ends
+    (a physics blow-up) or 400 steps; the operator's feedback then (NO_FEEDBACK if it never spoke)."""
+    obs, _ = env.reset(seed=seed)
+    policy.reset()
+    for _ in range(400):  # the operator speaks by the reference grasp at the latest
+        obs, _, terminated, truncated, _ = env.step(action(policy, pre, post, env, obs))
+        if env.operator.n_feedback or terminated or truncated:
+            break
+    return env.operator.feedback
+
+
 def add_fault_args(parser, episodes: int) -> None:
     """--task, --episodes, --seed (the benchmark's 100000 upward), the operator's moment and --rotations."""
     parser.add_argument("--task", default=TRANSFER_CUBE, choices=TASKS)

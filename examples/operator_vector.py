@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-from _policy import action, add_fault_args, fault_env, load
+from _policy import add_fault_args, fault_env, load, until_spoken
 
 from lerobot_orpa.feedback import DIRECTIONS, ROTATIONS, Feedback
 
@@ -29,13 +29,7 @@ def main() -> None:
     env = fault_env(args, mode="continuous", vector="full")
     distances = {(kind, name): [] for kind in ("shift", "turn") for name in ("full", "named")}
     for seed in range(args.seed, args.seed + args.episodes):
-        obs, _ = env.reset(seed=seed)
-        policy.reset()
-        while env.operator.n_feedback == 0:
-            obs, _, done, _, _ = env.step(action(policy, pre, post, env, obs))
-            if done:
-                break
-        said, ep = env.operator.feedback, env.episode
+        said, ep = until_spoken(policy, pre, post, env, seed), env.episode
         if said.token not in DIRECTIONS:
             print(f"seed {seed}: said {said.token}")
             continue

@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 from collections import Counter
 
-from _policy import action, add_fault_args, fault_env, load
+from _policy import add_fault_args, fault_env, load, until_spoken
 
 
 def main() -> None:
@@ -28,14 +28,7 @@ def main() -> None:
     env = fault_env(args)
     right, total = Counter(), Counter()
     for seed in range(args.seed, args.seed + args.episodes):
-        obs, _ = env.reset(seed=seed)
-        policy.reset()
-        ep = env.episode
-        for _ in range(400):  # the operator speaks by the reference grasp at the latest
-            obs, _, _, _, info = env.step(action(policy, pre, post, env, obs))
-            if env.operator.n_feedback or info["physics_error"]:
-                break
-        word = env.operator.feedback.token
+        word, ep = until_spoken(policy, pre, post, env, seed).token, env.episode
         key = f"{ep.arm}/{ep.direction}"
         total[key] += 1
         right[key] += word == ep.direction
