@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -12,6 +13,7 @@ import numpy as np
 import pytest
 import torch
 from factories import make_tiny_act
+from safetensors.torch import load_file, save_file
 
 from lerobot_orpa.benchmark.config import METHODS, BenchmarkConfig, TaskCheckpoints
 from lerobot_orpa.benchmark.report import method_label
@@ -240,8 +242,9 @@ def test_quick_benchmark_writes_every_cell(checkpoints, tmp_path):
 @pytest.mark.slow
 def test_missing_checkpoints_are_skipped_and_videos_kept(checkpoints, tmp_path):
     task = "AlohaTransferCube-v0"
-    config = {"tasks": [{"task": task, "checkpoints": {"act": checkpoints[task]["act"]}}],
-              "conditions": ["action_offset"]}
+    act = tmp_path / "act"  # a copy: retrained below
+    shutil.copytree(checkpoints[task]["act"], act)
+    config = {"tasks": [{"task": task, "checkpoints": {"act": str(act)}}], "conditions": ["action_offset"]}
     proc = benchmark(config, tmp_path, "--quick=true", "--n_episodes=1", "--batch_size=1",
                      "--max_episodes_rendered=1", f"--output_dir={tmp_path / 'out'}")
     assert proc.returncode == 0, proc.stderr[-4000:]
@@ -263,6 +266,14 @@ def test_missing_checkpoints_are_skipped_and_videos_kept(checkpoints, tmp_path):
     assert resumed.returncode == 0, resumed.stderr[-4000:]
     assert json.loads((tmp_path / "out" / "results.json").read_text())["rows"] == rows
     assert json.loads((tmp_path / "out" / "run.json").read_text())["timing"] == timing
+    # The same folder retrained is another policy: its cells are evaluated again, not read back.
+    weights = load_file(act / "model.safetensors")
+    save_file({k: v + 1e-3 if v.is_floating_point() else v for k, v in weights.items()}, act / "model.safetensors")
+    (tmp_path / "out" / "results.json").unlink()
+    cells = len((tmp_path / "out" / "cells.jsonl").read_text().splitlines())
+    retrained = benchmark(config, tmp_path, *flags)
+    assert retrained.returncode == 0, retrained.stderr[-4000:]
+    assert len((tmp_path / "out" / "cells.jsonl").read_text().splitlines()) == cells + 2
 
 
 def test_operator_names_the_largest_error_it_has_a_word_for():

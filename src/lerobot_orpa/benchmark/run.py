@@ -205,9 +205,22 @@ def _done_cells(path: Path) -> dict[str, dict]:
     return done
 
 
-def _fingerprint(cfg: BenchmarkConfig, path: str, env_cfg) -> str:
+def _checkpoint_digest(path: str) -> str:
+    """sha1 of every file in a saved policy folder: a checkpoint retrained into the same folder is another
+    policy (an act_orpa folder holds its frozen base's weights too)."""
+    digest = hashlib.sha1()
+    root = Path(path)
+    for file in sorted(p for p in root.rglob("*") if p.is_file()):
+        digest.update(str(file.relative_to(root)).encode())
+        with open(file, "rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                digest.update(block)
+    return digest.hexdigest()
+
+
+def _fingerprint(cfg: BenchmarkConfig, path: str, digest: str, env_cfg) -> str:
     """What a cell's result depends on: rerunning with any of it changed evaluates the cell again."""
-    spec = {"checkpoint": str(Path(path).resolve()), "n_episodes": cfg.n_episodes, "seed": cfg.seed,
+    spec = {"checkpoint": str(Path(path).resolve()), "weights": digest, "n_episodes": cfg.n_episodes, "seed": cfg.seed,
             "batch_size": cfg.batch_size, "env": {k: v for k, v in asdict(env_cfg).items() if k != "features"}}
     return hashlib.sha1(json.dumps(spec, sort_keys=True, default=str).encode()).hexdigest()
 
@@ -239,10 +252,11 @@ def run_benchmark(cfg: BenchmarkConfig) -> Path:
     for task, key, method, path in plan:
         probe = env_config(cfg, task, "none", method, None, out / "reference_cache")
         policy, pre, post, policy_cfg = load_method(path, key, method, cfg.device, probe)
+        digest = _checkpoint_digest(path)
         for condition in conditions:
             progress.set_postfix_str(f"{task} {key} {condition}")
             env_cfg = env_config(cfg, task, condition, method, _image_hw(policy_cfg), out / "reference_cache")
-            fingerprint = _fingerprint(cfg, path, env_cfg)
+            fingerprint = _fingerprint(cfg, path, digest, env_cfg)
             if fingerprint in done:  # resumed: this cell finished in an earlier run into this folder
                 cell = done[fingerprint]
                 rows.append(cell["row"])
