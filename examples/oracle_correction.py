@@ -2,12 +2,13 @@
 
     MUJOCO_GL=egl .venv/bin/python examples/oracle_correction.py --policy <ACT checkpoint> [--task <gym-aloha id>] \
         [--episodes 50] [--earlier 0] [--scale 1.0] [--n_action_steps 50] [--sight_steps 25] [--takeover] \
-        [--rotations] [--word_size | --said_size]
+        [--rotations] [--word_size | --said_size | --cancel]
 
 Under `action_offset`, from `--earlier` steps before the simulated operator's moment, every action of the
 policy is shifted by `-scale` times the true fault through the same IK as the fault (envs.ActionOffset), so
-the arm executes the policy's own action plus (1 - scale) times the fault. `scale` 1 is a perfect
-cancellation: what act_ik and a residual that learned "undo the word" approach at best. What is left is the
+the arm executes the policy's own action plus (1 - scale) times the fault. `scale` 1 cancels a translation to
+within the IK's tolerance: what act_ik and a residual that learned "undo the word" approach at best (for a
+turn, see --cancel). What is left is the
 base's own response to the states the fault led it to before the moment (ACT copies a displaced arm into its
 next chunks). `--earlier` large (e.g. 1000) removes the fault from the first step; `--sight_steps 0` puts the
 moment at the grasp (see envs.operator). `--takeover` makes the faulty arm replay the scripted demo of the
@@ -17,6 +18,10 @@ and rotation words and sizes) instead of its translation ones. `--word_size` cor
 word's size range instead of the true size: all that a discrete word, which carries no size, tells a correction.
 `--said_size` corrects by what a continuous operator says (its `named` vector), from the step after it speaks:
 all that continuous feedback tells a correction.
+`--cancel` commands, instead, the action whose execution under the fault is the policy's own
+(envs.ActionOffset.undo, through the fault's own solver state): the arm runs what the policy commands. For a
+turn, the opposite turn's fresh solve can land on another wrist branch than the one the fault's solves have
+followed since the first step (docs/results.md, session 17). No feedback carries what --cancel reads.
 Seeds 100000 upward, the benchmark's; one line per episode (arm, word, size, success), then the counts per arm.
 """
 
@@ -48,7 +53,11 @@ def main() -> None:
                         help="correct by the middle of the word's size range, not the fault's own size")
     parser.add_argument("--said_size", action="store_true",
                         help="correct by the continuous operator's vector, from when it speaks")
+    parser.add_argument("--cancel", action="store_true",
+                        help="command what the fault executes as the policy's action (no --scale)")
     args = parser.parse_args()
+    if args.cancel and (args.word_size or args.said_size or args.scale != 1.0):
+        parser.error("--cancel undoes the fault itself; drop --word_size, --said_size and --scale")
     if args.said_size and (args.word_size or args.takeover or args.earlier):
         parser.error("--said_size corrects from when the operator speaks, by what it says; drop --word_size, "
                      "--takeover and --earlier")
@@ -66,7 +75,11 @@ def main() -> None:
         offset = ep.offset
         if args.word_size:
             offset = offset / ep.magnitude * middle[ep.direction in ROTATIONS]
-        correct = None if args.said_size else ActionOffset(kinematics, ep.arm, -args.scale * offset)
+        if args.cancel:
+            def correct(a):
+                return env.fault.undo(a)
+        else:
+            correct = None if args.said_size else ActionOffset(kinematics, ep.arm, -args.scale * offset)
         demo = scripted_trajectory(env.task, ep.object_pose) if args.takeover else None
         arm = slice(0, 7) if ep.arm == "left" else slice(7, 14)  # its joints and gripper
         success = False
@@ -85,7 +98,8 @@ def main() -> None:
         size = f"{ep.magnitude:.3f} rad" if ep.direction in ROTATIONS else f"{ep.magnitude * 100:.1f} cm"
         print(seed, ep.arm, ep.direction, size, "success" if success else "failure")
     total = sum(n for (_, s), n in counts.items() if s)
-    print(f"earlier={args.earlier} scale={args.scale} word_size={args.word_size} said_size={args.said_size}: "
+    print(f"earlier={args.earlier} scale={args.scale} word_size={args.word_size} said_size={args.said_size} "
+          f"cancel={args.cancel}: "
           f"{total}/{args.episodes}; "
           + ", ".join(f"{arm} {counts[arm, True]}/{counts[arm, True] + counts[arm, False]}" for arm in ("left", "right")))
 

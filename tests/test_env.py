@@ -19,7 +19,7 @@ import lerobot_orpa  # noqa: F401  (registers the env)
 from lerobot_orpa.envs import AlohaOrpaEnv
 from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
 from lerobot_orpa.envs.failure import FailureConfig, draw_episode
-from lerobot_orpa.envs.operator import OperatorConfig
+from lerobot_orpa.envs.operator import OperatorConfig, pose_error
 from lerobot_orpa.feedback import DIRECTIONS, ROTATIONS, TOKEN_ID, TRANSLATIONS
 from lerobot_orpa.sim import scripted_trajectory
 from lerobot_orpa.sim.tasks import _RANGES
@@ -150,6 +150,35 @@ def test_operator_names_the_injected_direction_and_stays_silent_without_failure(
         np.testing.assert_allclose(vector[:3], expected[:3], atol=0.006, err_msg=word)
         rotation_atol = 0.035 if word in ROTATIONS else 0.1
         np.testing.assert_allclose(vector[3:], expected[3:], atol=rotation_atol, err_msg=word)
+
+
+def test_the_faults_undo_runs_the_arm_where_the_command_alone_would():
+    """ActionOffset.undo (oracle_correction.py --cancel): from step 30 the faulty arm is commanded the demo's
+    action undone through the fault's own solver, and runs the clean run's joints; subtracting the fault's
+    last change alone leaves a 0.2 rad turn's gripper 2 cm and 0.1 rad off."""
+    actions = scripted_trajectory(TRANSFER, draw_episode(FailureConfig(), TRANSFER, 3).object_pose)
+    assert make("none").fault is None
+    runs = {}
+    for rule in ("undo", "subtract"):
+        clean = make("none")
+        faulty = make("action_offset", directions=["too_cw"], arm="right", rotation_magnitude_min=0.2,
+                      rotation_magnitude_max=0.2)
+        clean.reset(seed=3)
+        faulty.reset(seed=3)
+        for t, a in enumerate(actions[:60]):
+            clean.step(a)
+            if t < 30:
+                faulty.step(a)
+            else:
+                faulty.step(faulty.fault.undo(a) if rule == "undo" else a - faulty.fault.applied)
+            if t == 29:
+                assert np.abs(faulty.fault.applied[7:13]).max() > 0.1  # the turn is a large wrist change
+                np.testing.assert_array_equal(faulty.fault.applied[np.r_[0:7, 13]], np.zeros(8))
+        runs[rule] = pose_error(*faulty._sim.gripper_pose("right"), *clean._sim.gripper_pose("right"))
+        if rule == "undo":
+            np.testing.assert_allclose(faulty._sim.qpos(), clean._sim.qpos(), atol=2e-3)
+    assert np.linalg.norm(runs["undo"][:3]) < 1e-3 and np.linalg.norm(runs["undo"][3:]) < 5e-3
+    assert np.linalg.norm(runs["subtract"][:3]) > 0.01 and np.linalg.norm(runs["subtract"][3:]) > 0.05
 
 
 def test_operator_discrete_mode_noise_and_repeat():

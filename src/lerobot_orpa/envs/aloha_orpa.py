@@ -93,6 +93,7 @@ class AlohaOrpaGymEnv(gym.Env):
         self.episode = None
         self._frame = None
         self._obs = None  # the last observation, returned again if the physics blows up
+        self._execute: ActionOffset | None = None
 
     @property
     def task_description(self) -> str:
@@ -170,6 +171,11 @@ class AlohaOrpaGymEnv(gym.Env):
         reward = self._sim.reward()
         success = reward == 4
         return self._observation(), float(reward), success, False, self._info(success)
+
+    @property
+    def fault(self) -> ActionOffset | None:
+        """The episode's action_offset fault (None under other conditions), for oracles: no policy sees it."""
+        return self._execute
 
     def grip_error(self) -> np.ndarray | None:
         """What the operator sees now: the faulty arm's pose error against the reference (operator.error)."""

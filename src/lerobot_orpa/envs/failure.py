@@ -12,6 +12,8 @@ condition (paired comparisons); direction, magnitude and arm come from (failure.
 
 from __future__ import annotations
 
+import copy
+
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -183,3 +185,20 @@ class ActionOffset:
     def __call__(self, action: np.ndarray) -> np.ndarray:
         action = np.asarray(action, dtype=np.float64)
         return action + self._shift.delta(action)
+
+    @property
+    def applied(self) -> np.ndarray:
+        """(14,) the joint change added to the last action executed."""
+        return self._shift.applied
+
+    def undo(self, action: np.ndarray, iterations: int = 4) -> np.ndarray:
+        """The command whose execution under this fault, at this step, is `action`: fixed-point iterations on
+        copies of the fault's own solver state. An oracle's cancellation (it reads the fault); no policy can.
+        Subtracting the last change alone is not enough: the fault re-solves at the new command, and a turn's
+        change there differs by up to 0.1 rad (tests/test_env.py)."""
+        action = np.asarray(action, dtype=np.float64)
+        command = action - self._shift.applied
+        for _ in range(iterations):
+            trial = copy.copy(self._shift)  # delta() rebinds its arrays, so the copy leaves the fault's own intact
+            command = command + action - (command + trial.delta(command))
+        return command

@@ -58,6 +58,11 @@ class StreamShift:
         """The latest solve's change, which delta() moves toward."""
         return self._target.copy()
 
+    @property
+    def applied(self) -> np.ndarray:
+        """The change the last delta() returned (zeros before the first)."""
+        return self._delta.copy()
+
     def delta(self, action) -> np.ndarray:
         """(14,) joint change for this action (zeros for the other arm and both grippers)."""
         action = np.asarray(action, dtype=np.float64)
