@@ -76,8 +76,7 @@ def main() -> None:
         if args.word_size:
             offset = offset / ep.magnitude * middle[ep.direction in ROTATIONS]
         if args.cancel:
-            def correct(a):
-                return env.fault.undo(a)
+            correct = env.fault.undo
         else:
             correct = None if args.said_size else ActionOffset(kinematics, ep.arm, -args.scale * offset)
         demo = scripted_trajectory(env.task, ep.object_pose) if args.takeover else None

@@ -208,14 +208,12 @@ def _done_cells(path: Path) -> dict[str, dict]:
 def _checkpoint_digest(path: str) -> str:
     """sha1 of every file in a saved policy folder: a checkpoint retrained into the same folder is another
     policy (an act_orpa folder holds its frozen base's weights too)."""
-    digest = hashlib.sha1()
     root = Path(path)
+    files = {}
     for file in sorted(p for p in root.rglob("*") if p.is_file()):
-        digest.update(str(file.relative_to(root)).encode())
         with open(file, "rb") as f:
-            for block in iter(lambda: f.read(1 << 20), b""):
-                digest.update(block)
-    return digest.hexdigest()
+            files[str(file.relative_to(root))] = hashlib.file_digest(f, "sha1").hexdigest()
+    return hashlib.sha1(json.dumps(files, sort_keys=True).encode()).hexdigest()
 
 
 def _fingerprint(cfg: BenchmarkConfig, path: str, digest: str, env_cfg) -> str:
