@@ -12,7 +12,6 @@ condition (paired comparisons); direction, magnitude and arm come from (failure.
 
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -190,15 +189,7 @@ class ActionOffset:
         """(14,) the joint change added to the last action executed."""
         return self._shift.applied
 
-    def undo(self, action: np.ndarray, iterations: int = 4) -> np.ndarray:
-        """The command whose execution under this fault, at this step, is `action`: fixed-point iterations of
-        command = action - change(command) on copies of the fault's own solver state. An oracle's cancellation
-        (it reads the fault); no policy can. Subtracting the last change alone is not enough: the fault
-        re-solves at the new command, and that left a 0.2 rad turn's gripper 2 cm and 0.1 rad off after 30
-        steps (tests/test_env.py)."""
-        action = np.asarray(action, dtype=np.float64)
-        command = action - self._shift.applied
-        for _ in range(iterations):
-            trial = copy.copy(self._shift)  # delta() rebinds its arrays, so the copy leaves the fault's own intact
-            command = action - trial.delta(command)
-        return command
+    def undo(self, action: np.ndarray) -> np.ndarray:
+        """The command whose execution under this fault, at this step, is `action` (StreamShift.undo, on the
+        fault's own solver state). An oracle's cancellation (it reads the fault); no policy can."""
+        return self._shift.undo(action)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 from lerobot_orpa.kinematics.errors import KinematicsError
@@ -62,6 +64,17 @@ class StreamShift:
     def applied(self) -> np.ndarray:
         """The change the last delta() returned (zeros before the first)."""
         return self._delta.copy()
+
+    def undo(self, action, iterations: int = 4) -> np.ndarray:
+        """The command whose shifted execution, at this step, is `action`: fixed-point iterations of
+        command = action - delta(command), each on a copy, so this stream's own state is left as it was.
+        Subtracting the last change alone is not enough: the stream re-solves at the new command, and that
+        left a 0.2 rad turn's gripper 2 cm and 0.1 rad off after 30 steps (tests/test_env.py)."""
+        action = np.asarray(action, dtype=np.float64)
+        command = action - self._delta
+        for _ in range(iterations):
+            command = action - copy.copy(self).delta(command)  # delta() rebinds its arrays: the copy's are its own
+        return command
 
     def delta(self, action) -> np.ndarray:
         """(14,) joint change for this action (zeros for the other arm and both grippers)."""
