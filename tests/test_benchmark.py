@@ -315,3 +315,42 @@ def test_action_offset_reusing_its_correction_stays_within_the_ik_tolerance():
         assert np.linalg.norm(moved - offset[:3]) < 4e-3
         np.testing.assert_array_equal(executed[:7], a[:7])  # the other arm is untouched
     assert 0 < solves < len(actions) // 2, solves
+
+
+def test_a_missing_checkpoint_stops_the_run_before_any_cell_is_evaluated(checkpoints, tmp_path):
+    from lerobot_orpa.benchmark.run import run_benchmark
+
+    task = "AlohaTransferCube-v0"
+    cfg = BenchmarkConfig(
+        tasks=[TaskCheckpoints(task, {"act": checkpoints[task]["act"], "orpa_discrete": str(tmp_path / "typo")})],
+        conditions=["action_offset"], quick=True, output_dir=str(tmp_path / "out"),
+    )
+    with pytest.raises(FileNotFoundError, match=r"checkpoints\.orpa_discrete=.*typo lacks \['config.json'"):
+        run_benchmark(cfg)
+    assert not (tmp_path / "out" / "cells.jsonl").exists()  # ACT's cells, first in the plan, never ran
+
+
+def test_a_corrupted_checkpoint_config_is_named_before_any_cell_is_evaluated(checkpoints, tmp_path):
+    from lerobot_orpa.benchmark.run import run_benchmark
+
+    task = "AlohaTransferCube-v0"
+    broken = tmp_path / "orpa"
+    shutil.copytree(checkpoints[task]["orpa_discrete"], broken)
+    (broken / "config.json").write_text('{"type": "act_orpa", "feedback_mo')
+    cfg = BenchmarkConfig(tasks=[TaskCheckpoints(task, {"act": checkpoints[task]["act"], "orpa_discrete": str(broken)})],
+                          conditions=["action_offset"], quick=True, output_dir=str(tmp_path / "out"))
+    with pytest.raises(ValueError, match=rf"checkpoints\.orpa_discrete: {broken / 'config.json'} is not a readable"):
+        run_benchmark(cfg)
+    assert not (tmp_path / "out" / "cells.jsonl").exists()
+
+
+def test_a_torn_last_cell_record_does_not_swallow_the_next_one(tmp_path):
+    from lerobot_orpa.benchmark.run import _append_cell, _done_cells
+
+    log = tmp_path / "cells.jsonl"
+    first = {"fingerprint": "a", "row": {}, "episodes": [], "timing": {}}
+    log.write_text(json.dumps(first) + "\n" + '{"fingerprint": "b", "ro')  # killed mid-write
+    assert set(_done_cells(log)) == {"a"}
+    _append_cell(log, {**first, "fingerprint": "c"})
+    assert set(_done_cells(log)) == {"a", "c"}
+    assert [json.loads(line)["fingerprint"] for line in log.read_text().splitlines()] == ["a", "c"]

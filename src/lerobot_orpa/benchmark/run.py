@@ -24,6 +24,7 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 import torch
+from lerobot.utils.constants import POLICY_POSTPROCESSOR_DEFAULT_NAME, POLICY_PREPROCESSOR_DEFAULT_NAME
 from tqdm import tqdm
 
 from lerobot_orpa.benchmark.config import METHODS, TIERS, BenchmarkConfig, Method
@@ -59,12 +60,16 @@ def _versions() -> dict:
     return out
 
 
-def _write_json(path: Path, data) -> None:
+def _write_text(path: Path, text: str) -> None:
     """Written beside the target and moved into place: a killed run never leaves half a file."""
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     with os.fdopen(fd, "w") as f:
-        json.dump(data, f, indent=2)
+        f.write(text)
     os.replace(tmp, path)
+
+
+def _write_json(path: Path, data) -> None:
+    _write_text(path, json.dumps(data, indent=2))
 
 
 def directions_for(cfg: BenchmarkConfig, method: Method, condition: str) -> list[str]:
@@ -107,21 +112,43 @@ def env_config(cfg: BenchmarkConfig, task: str, condition: str, method: Method, 
     )
 
 
-def load_method(path: str, key: str, method: Method, device: str, env_cfg):
-    """The checkpoint as lerobot-eval loads it; refuses a checkpoint of the wrong type or feedback mode."""
-    from lerobot.configs.policies import PreTrainedConfig
-    from lerobot.policies import make_policy, make_pre_post_processors
+CHECKPOINT_FILES = ("config.json", "model.safetensors", f"{POLICY_PREPROCESSOR_DEFAULT_NAME}.json",
+                    f"{POLICY_POSTPROCESSOR_DEFAULT_NAME}.json")
 
-    if not (Path(path) / "config.json").is_file():
-        raise FileNotFoundError(f"checkpoints.{key}={path} has no config.json; give a saved policy folder")
-    policy_cfg = PreTrainedConfig.from_pretrained(path)
-    policy_cfg.pretrained_path = Path(path)
-    policy_cfg.device = device
+
+def read_method_config(path: str, key: str, method: Method):
+    """The checkpoint's config, refused with its path when files are missing, unreadable, of the wrong type or of
+    the wrong feedback mode; run for every checkpoint before the first cell, so a typo costs no evaluation."""
+    from lerobot.configs.policies import PreTrainedConfig
+
+    missing = [name for name in CHECKPOINT_FILES if not (Path(path) / name).is_file()]
+    if missing:
+        raise FileNotFoundError(
+            f"checkpoints.{key}={path} lacks {missing}; give a saved policy folder (lerobot-train writes one in "
+            "checkpoints/<step>/pretrained_model)"
+        )
+    try:
+        policy_cfg = PreTrainedConfig.from_pretrained(path)
+    except Exception as e:  # corrupted JSON, an unknown type, a field draccus cannot decode
+        raise ValueError(
+            f"checkpoints.{key}: {Path(path) / 'config.json'} is not a readable policy config ({type(e).__name__}: "
+            f"{e}); save the policy again or point checkpoints.{key} at another folder"
+        ) from e
     if policy_cfg.type not in method.policy_types:
         raise ValueError(f"checkpoints.{key}={path} is a {policy_cfg.type!r} policy; {key} needs {method.policy_types}")
     mode = getattr(policy_cfg, "feedback_mode", None)
     if method.feedback != "none" and mode not in (method.feedback, "both"):
         raise ValueError(f"checkpoints.{key}={path} reads feedback_mode={mode!r}; {key} gives {method.feedback} feedback")
+    return policy_cfg
+
+
+def load_method(path: str, key: str, method: Method, device: str, env_cfg):
+    """The checkpoint as lerobot-eval loads it (make_policy, make_pre_post_processors)."""
+    from lerobot.policies import make_policy, make_pre_post_processors
+
+    policy_cfg = read_method_config(path, key, method)
+    policy_cfg.pretrained_path = Path(path)
+    policy_cfg.device = device
     policy = make_policy(cfg=policy_cfg, env_cfg=env_cfg)
     policy.eval()
     pre, post = make_pre_post_processors(
@@ -193,16 +220,30 @@ def _cell_row(task, method: Method, condition, cfg, successes) -> dict:
 
 
 def _done_cells(path: Path) -> dict[str, dict]:
-    """Cells finished by an earlier (killed) run into this folder, by fingerprint; a torn last line is ignored."""
-    done = {}
+    """Cells finished by an earlier (killed) run into this folder, by fingerprint. A torn last line (a kill
+    mid-write) is dropped from the file too, so the next record starts on a line of its own."""
+    done, whole = {}, []
     if path.exists():
-        for line in path.read_text().splitlines():
+        text = path.read_text()
+        for line in text.splitlines():
             try:
                 cell = json.loads(line)
                 done[cell["fingerprint"]] = cell
-            except (json.JSONDecodeError, KeyError):
+                whole.append(line)
+            except (json.JSONDecodeError, KeyError, TypeError):
                 continue
+        kept = "".join(line + "\n" for line in whole)
+        if kept != text:
+            _write_text(path, kept)
     return done
+
+
+def _append_cell(path: Path, record: dict) -> None:
+    """One whole line per finished cell, on disk before the next cell starts."""
+    with path.open("a") as f:
+        f.write(json.dumps(record) + "\n")
+        f.flush()
+        os.fsync(f.fileno())
 
 
 def _checkpoint_digest(path: str) -> str:
@@ -243,6 +284,8 @@ def run_benchmark(cfg: BenchmarkConfig) -> Path:
                 plan.append((t.task, key, method, t.checkpoints[key]))
             else:
                 skipped.append((t.task, key, "no checkpoint given"))
+    for _, key, method, path in plan:  # every checkpoint is readable before the first cell costs time
+        read_method_config(path, key, method)
     rows, episodes, timing = [], [], []
     cells_log = out / "cells.jsonl"
     done = _done_cells(cells_log)
@@ -281,9 +324,8 @@ def run_benchmark(cfg: BenchmarkConfig) -> Path:
             rows.append(row)
             episodes.extend(cell_episodes)
             timing.append(cell_timing)
-            with cells_log.open("a") as f:
-                f.write(json.dumps({"fingerprint": fingerprint, "row": row, "episodes": cell_episodes,
-                                    "timing": cell_timing}) + "\n")
+            _append_cell(cells_log, {"fingerprint": fingerprint, "row": row, "episodes": cell_episodes,
+                                     "timing": cell_timing})
             progress.update()
         del policy
     progress.close()
