@@ -1,8 +1,10 @@
 """Operator feedback devices: the keymap, the scripted and socket sources, and failure handling."""
 
+import io
 import json
 import logging
 import socket
+import sys
 import time
 
 import numpy as np
@@ -116,9 +118,97 @@ def test_bad_events_name_the_line_and_the_fix(line, message):
 
 
 def test_missing_events_file_names_the_flag(tmp_path):
-    device = make_feedback_device(ScriptedFeedbackDeviceConfig(path=str(tmp_path / "nope.jsonl")))
     with pytest.raises(FileNotFoundError, match="--feedback.path"):
-        device.connect()
+        make_feedback_device(ScriptedFeedbackDeviceConfig(path=str(tmp_path / "nope.jsonl")))
+
+
+DEEP = "[" * 100_000 + "]" * 100_000
+
+
+@pytest.mark.parametrize(
+    ("line", "message"),
+    [
+        ('{"step": 1, "key": "z"}', "key 'z' is not mapped; use a feedback key"),
+        ('{"step": 1, "key": "Space"}', "key 'Space' is not mapped"),
+        ('{"step": 1, "key": "a", "magnitude": 0.05}', "a `key` event is one key press and takes no ['magnitude']"),
+        ('{"step": 1, "token": "too_left", "magnitude": -0.02}', "`magnitude` must be positive, got -0.02: the word"),
+        ('{"step": 1, "token": "too_cw", "magnitude": 0}', "`magnitude` must be positive, got 0"),
+        ('{"step": 1, "token": "too_left", "vector": [0.02, 0, 0, 0, 0, 0]}', "its dx must be negative"),
+        ('{"step": 1, "token": "too_left", "vector": [-1, 0, 0, 0, 0, 0], "magnitude": 1}', "or `vector`, not both"),
+        ('{"step": 1, "token": "tilted_up", "vector": [0, 0, 0, 0, 0.1, 0]}', "its dpitch must be negative"),
+        ('{"t": NaN, "key": "a"}', "`t` must be a finite number, got nan"),
+        ('{"t": Infinity, "key": "a"}', "`t` must be a finite number, got inf"),
+        ('{"step": NaN, "key": "a"}', "`step` must be a non-negative integer, got nan"),
+        ('{"step": true, "key": "a"}', "`step` must be a non-negative integer, got True"),
+        ('{"step": 1, "token": "too_far", "magnitude": NaN}', "`magnitude` must be a finite number, got nan"),
+        ('{"step": 1, "token": "too_far", "magnitude": 1e999}', "`magnitude` must be a finite number, got inf"),
+        ('{"step": 1, "token": "too_far", "magnitude": -Infinity}', "`magnitude` must be a finite number, got -inf"),
+        ('{"step": 1, "token": "too_far", "magnitude": "big"}', "`magnitude` must be a number, got 'big'"),
+        ('{"step": 1, "token": "too_far", "magnitude": true}', "`magnitude` must be a number, got True"),
+        ('{"step": 1, "token": "too_far", "vector": [0, NaN, 0, 0, 0, 0]}', "`vector` must be finite"),
+        ('{"step": 1, "token": "too_far", "vector": [0, "big", 0, 0, 0, 0]}', "`vector` is [0, 'big', 0, 0, 0, 0]"),
+        ('{"step": 1, "token": "too_far", "vector": [[0, 1, 0], [0, 0, 0]]}', "; give 6 numbers (dx, dy, dz"),
+        ('{"step": 1, "token": true}', "`token` must be a feedback word"),
+        ('{"step": 1, "token": "too_far", "arm": true}', "`arm` must be"),
+        (DEEP, "JSON nested too deeply"),
+    ],
+)
+def test_a_bad_line_in_an_events_file_is_refused_when_the_file_is_read_naming_file_line_and_field(
+    tmp_path, line, message
+):
+    path = tmp_path / "events.jsonl"
+    path.write_text('{"step": 0, "key": "a"}\n' + line + "\n")
+    with pytest.raises(ValueError) as error:
+        make_feedback_device(ScriptedFeedbackDeviceConfig(path=str(path)))
+    assert str(error.value).startswith(f"{path}:2: ")
+    assert message in str(error.value)
+
+
+def test_an_events_file_that_is_not_utf8_names_the_line(tmp_path):
+    path = tmp_path / "events.jsonl"
+    path.write_bytes(b'{"step": 0, "key": "a"}\n{"step": 1, "key": "\xff"}\n')
+    with pytest.raises(ValueError, match=f"^{path}:2: not UTF-8 text"):
+        make_feedback_device(ScriptedFeedbackDeviceConfig(path=str(path)))
+
+
+def test_a_bad_event_in_a_json_list_names_its_index(tmp_path):
+    path = tmp_path / "events.json"
+    path.write_text('[{"step": 0, "key": "a"},\n {"t": NaN, "key": "a"}]')
+    with pytest.raises(ValueError, match=rf"^{path}\[1\]: `t` must be a finite number, got nan"):
+        make_feedback_device(ScriptedFeedbackDeviceConfig(path=str(path)))
+
+
+def test_good_events_pass_the_checks(tmp_path):
+    events = parse_events(
+        "\n".join([
+            '{"step": 0, "key": "A"}',  # Shift+a
+            '{"step": 1, "key": "n"}',  # lerobot's next-episode key
+            '{"step": 2, "key": "backspace"}',
+            '{"step": 3, "key": "2"}',
+            '{"t": 0.5, "token": "too_left", "vector": [-0.01, 0.02, 0, 0, 0, 0.1]}',  # left is its dx
+            '{"step": 4, "token": "tilted_up", "magnitude": 0.1, "arm": 1}',
+            '{"step": 5, "token": "good", "vector": [0.001, 0, 0, 0, 0, 0]}',
+        ]),
+        "events.jsonl",
+        STEPS,
+    )
+    assert [e.key for e in events[:4]] == ["A", "n", "backspace", "2"]
+    np.testing.assert_allclose(events[4].feedback.vector, [-0.01, 0.02, 0, 0, 0, 0.1], atol=1e-7)
+    np.testing.assert_allclose(events[5].feedback.vector, DIRECTIONS["tilted_up"] * 0.1, atol=1e-7)
+
+
+def test_events_from_stdin_are_read_and_checked_when_the_device_is_made(monkeypatch):
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(b'{"step": 2, "token": "too_high"}\n')))
+    cfg = ScriptedFeedbackDeviceConfig(path="-")
+    cfg.validate()
+    assert sys.stdin.read() == ""  # all of it was read up front
+    device = make_feedback_device(cfg)  # from what validate() read
+    device.start_episode(0)
+    assert [device.poll(s).token for s in range(4)] == ["none", "none", "too_high", "too_high"]
+
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(b'{"step": 2, "key": "x"}\n')))
+    with pytest.raises(ValueError, match="^<stdin>:1: key 'x' is not mapped"):
+        ScriptedFeedbackDeviceConfig(path="-").validate()
 
 
 def _wait_for(device, token, timeout=5.0):
@@ -144,6 +234,33 @@ def test_socket_clients_send_events_and_bad_lines_are_skipped(caplog):
             _wait_for(device, "none")
         assert "skipped a bad socket event" in caplog.text
         assert not device.failed
+    finally:
+        device.disconnect()
+
+
+def test_the_socket_reader_survives_any_bytes_and_names_the_peer_and_line(caplog):
+    device = make_feedback_device(SocketFeedbackDeviceConfig(port=0))
+    device.connect()
+    try:
+        with socket.create_connection(("127.0.0.1", device.port)) as client:
+            peer = "{}:{}".format(*client.getsockname())
+            client.sendall(
+                b'{"key": "\xff\xfe"}\n'
+                + DEEP.encode() + b"\n"
+                + b'{"key": "z"}\n'
+                + b'{"token": "too_far", "magnitude": NaN}\n'
+                + json.dumps({"token": "too_high", "magnitude": 0.03}).encode() + b"\n"
+            )
+            feedback = _wait_for(device, "too_high")
+            np.testing.assert_allclose(feedback.vector, DIRECTIONS["too_high"] * 0.03, atol=1e-7)
+            client.sendall(b'{"key": "space"}\n')
+            _wait_for(device, "none")
+        assert not device.failed
+        warnings = [r.getMessage() for r in caplog.records if r.levelno == logging.WARNING]
+        assert f"{peer} line 1: not UTF-8 text" in warnings[0]
+        assert f"{peer} line 2: JSON nested too deeply" in warnings[1]
+        assert f"{peer} line 3: key 'z' is not mapped" in warnings[2]
+        assert f"{peer} line 4: `magnitude` must be a finite number" in warnings[3]
     finally:
         device.disconnect()
 

@@ -119,6 +119,16 @@ def test_a_failed_session_leaves_no_dataset(tmp_path):
     assert not (tmp_path / "ds").exists() and not list(tmp_path.glob(".ds.partial-*"))
 
 
+def test_an_unmapped_key_in_the_events_file_stops_the_session_before_it_records(tmp_path):
+    events = tmp_path / "bad.jsonl"
+    events.write_text('{"step": 3, "key": "a"}\n\n{"step": 5, "key": "x"}\n')
+    proc = record(tmp_path, f"--feedback.path={events}")
+    assert proc.returncode != 0
+    assert f"error: {events}:3: key 'x' is not mapped" in proc.stderr, proc.stderr[-4000:]
+    assert "Traceback" not in proc.stderr
+    assert not (tmp_path / "ds").exists() and not list(tmp_path.glob(".ds.partial-*"))
+
+
 def test_the_recorded_dataset_trains_act_orpa(recorded, tmp_path):
     base = make_tiny_act(tmp_path / "act", image_shape=(3, 24, 32), env_dim=7)
     out = tmp_path / "train"

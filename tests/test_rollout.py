@@ -116,6 +116,20 @@ def test_too_left_changes_the_next_action_by_the_clamped_residual(checkpoints, t
     assert diff.max() <= CLAMP + 1e-5 and diff.max() > CLAMP - 1e-4, "the residual is clamped, and the clamp binds"
 
 
+def test_a_bad_events_file_stops_the_rollout_before_the_policy_is_loaded(tmp_path):
+    events = tmp_path / "events.jsonl"
+    events.write_text('{"step": 1, "token": "too_left"}\n{"step": 9, "token": "too_left", "magnitude": -0.02}\n')
+    proc = subprocess.run(  # the policy does not exist: loading it would fail first
+        [str(BIN / "lerobot-orpa-rollout"), *rollout_args(tmp_path / "no_such_policy", tmp_path / "ds"),
+         "--feedback.type=scripted", f"--feedback.path={events}"],
+        env={**os.environ, **ENV}, capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL,
+    )
+    assert proc.returncode != 0
+    assert f"error: {events}:2: `magnitude` must be positive, got -0.02" in proc.stderr, proc.stderr[-4000:]
+    assert "Traceback" not in proc.stderr
+    assert not (tmp_path / "ds").exists()
+
+
 class BrokenDevice(ScriptedFeedbackDevice):
     """Says too_left at step 5, then breaks at step 15 (a lost terminal, a crashed front end)."""
 

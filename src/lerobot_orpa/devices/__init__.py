@@ -8,13 +8,14 @@ from .configs import (
     SocketFeedbackDeviceConfig,
 )
 from .device import FeedbackDevice, FeedbackDeviceError, NoFeedbackDevice
-from .events import FeedbackEvent, parse_events
+from .events import EventError, FeedbackEvent, parse_events
 from .keymap import ARM_KEYS, CLEAR_KEYS, HELP, KEYMAP, RECORDING_KEYS, KeyFeedback, MagnitudeSteps
 
 
 def make_feedback_device(cfg: FeedbackDeviceConfig, events: dict | None = None) -> FeedbackDevice:
-    """The device `cfg` names; `events` are lerobot's recording-control flags its keys may set."""
-    steps = MagnitudeSteps(cfg.translation_step, cfg.rotation_step, cfg.max_steps, cfg.shift_steps)
+    """The device `cfg` names; `events` are lerobot's recording-control flags its keys may set. A script is
+    read and checked here (or earlier, by cfg.validate())."""
+    steps = cfg.steps
     if isinstance(cfg, KeyboardFeedbackDeviceConfig):
         from .keyboard import KeyboardFeedbackDevice
 
@@ -22,7 +23,7 @@ def make_feedback_device(cfg: FeedbackDeviceConfig, events: dict | None = None) 
     if isinstance(cfg, ScriptedFeedbackDeviceConfig):
         from .scripted import ScriptedFeedbackDevice
 
-        return ScriptedFeedbackDevice(path=cfg.path, steps=steps, recording_events=events)
+        return ScriptedFeedbackDevice(events=cfg.script(), steps=steps, recording_events=events)
     if isinstance(cfg, SocketFeedbackDeviceConfig):
         from .socket_device import SocketFeedbackDevice
 
@@ -33,6 +34,7 @@ def make_feedback_device(cfg: FeedbackDeviceConfig, events: dict | None = None) 
 __all__ = [
     "ARM_KEYS",
     "CLEAR_KEYS",
+    "EventError",
     "HELP",
     "KEYMAP",
     "RECORDING_KEYS",

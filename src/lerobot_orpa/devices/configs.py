@@ -6,6 +6,9 @@ from dataclasses import dataclass
 
 import draccus
 
+from .events import FeedbackEvent, read_events
+from .keymap import MagnitudeSteps
+
 
 @dataclass
 class FeedbackDeviceConfig(draccus.ChoiceRegistry):
@@ -20,6 +23,14 @@ class FeedbackDeviceConfig(draccus.ChoiceRegistry):
     @property
     def type(self) -> str:
         return self.get_choice_name(self.__class__)
+
+    @property
+    def steps(self) -> MagnitudeSteps:
+        return MagnitudeSteps(self.translation_step, self.rotation_step, self.max_steps, self.shift_steps)
+
+    def validate(self) -> None:
+        """Read and check the device's input now, so bad input stops a session before its robot and policy are
+        set up; default: nothing to read ahead."""
 
 
 @FeedbackDeviceConfig.register_subclass("none")
@@ -44,6 +55,16 @@ class ScriptedFeedbackDeviceConfig(FeedbackDeviceConfig):
     def __post_init__(self):
         if not self.path:
             raise ValueError("--feedback.path is empty; give the events file (JSON lines) or - for stdin")
+        self._script: list[FeedbackEvent] | None = None
+
+    def validate(self) -> None:
+        self.script()
+
+    def script(self) -> list[FeedbackEvent]:
+        """The events at --feedback.path, read and checked once (stdin can be read only once)."""
+        if self._script is None:
+            self._script = read_events(self.path, self.steps)
+        return self._script
 
 
 @FeedbackDeviceConfig.register_subclass("socket")

@@ -38,6 +38,12 @@ HELP = (
 )
 
 
+def is_mapped(key: str) -> bool:
+    """Whether a key press means anything to a FeedbackDevice (the same tests as FeedbackDevice.press)."""
+    lower = key.lower()
+    return lower in KEYMAP or lower in RECORDING_KEYS or key in CLEAR_KEYS or key in ARM_KEYS
+
+
 @dataclass
 class MagnitudeSteps:
     """Continuous feedback from discrete keys: each press of the same word adds one step (Shift: shift_steps)."""

@@ -2,17 +2,18 @@
 
 from __future__ import annotations
 
-import sys
 import time
-from pathlib import Path
 
 from .device import FeedbackDevice
-from .events import FeedbackEvent, parse_events
+from .events import FeedbackEvent, read_events
 from .keymap import MagnitudeSteps
 
 
 class ScriptedFeedbackDevice(FeedbackDevice):
     """Replays `events` (or those in the file at `path`, `-` = stdin) in every episode they name.
+
+    The file is read and checked here, when the device is made, so a bad line stops a session before it
+    sets up its robot and policy.
 
     Due events are applied in file order: `step` events when poll(step) reaches them, `t` events once
     that many seconds have passed since start_episode(), events with neither at once.
@@ -29,24 +30,13 @@ class ScriptedFeedbackDevice(FeedbackDevice):
         if (path is None) == (events is None):
             raise ValueError("ScriptedFeedbackDevice needs a path or a list of events, not both")
         self.path = path
-        self.script = events
+        self.script = events if path is None else read_events(path, self.keys.steps_cfg)
         self._pending: list[FeedbackEvent] = []
         self._t0 = time.perf_counter()
 
-    def connect(self) -> None:
-        if self.script is None:
-            if self.path == "-":
-                text, source = sys.stdin.read(), "<stdin>"
-            else:
-                file = Path(self.path)
-                if not file.is_file():
-                    raise FileNotFoundError(f"--feedback.path={self.path}: no such events file")
-                text, source = file.read_text(), str(file)
-            self.script = parse_events(text, source, self.keys.steps_cfg)
-
     def start_episode(self, episode: int) -> None:
         super().start_episode(episode)
-        self._pending = [e for e in self.script or [] if e.episode in (None, episode)]
+        self._pending = [e for e in self.script if e.episode in (None, episode)]
         self._t0 = time.perf_counter()
 
     def _update(self, step: int) -> None:

@@ -1,13 +1,13 @@
 """Operator feedback from other front ends (a GUI, a speech recognizer, a test) over a local socket.
 
 Clients connect to host:port and send events as JSON lines (lerobot_orpa.devices.events); each is
-applied at the next control step after it arrives. A malformed line is logged and skipped; a server
+applied at the next control step after it arrives. A bad line (not UTF-8, not JSON, a refused event) is
+logged with the client's address and line number and skipped, and the connection reads on; a server
 that dies is a device failure (poll answers `none`, the robot goes on with plain ACT).
 """
 
 from __future__ import annotations
 
-import json
 import logging
 import queue
 import socket
@@ -15,7 +15,7 @@ import threading
 import time
 
 from .device import FeedbackDevice, FeedbackDeviceError
-from .events import FeedbackEvent, parse_event
+from .events import EventError, FeedbackEvent, parse_line
 
 logger = logging.getLogger(__name__)
 
@@ -37,22 +37,32 @@ class SocketFeedbackDevice(FeedbackDevice):
     def _serve(self) -> None:
         try:
             while True:
-                conn, _ = self._server.accept()
-                threading.Thread(target=self._read, args=(conn,), daemon=True).start()
-        except OSError as e:
+                conn, address = self._server.accept()
+                peer = f"{address[0]}:{address[1]}"
+                threading.Thread(target=self._read, args=(conn, peer), daemon=True).start()
+        except Exception as e:
             if self._server is not None:  # not a shutdown
                 self._error = e
 
-    def _read(self, conn: socket.socket) -> None:
-        with conn, conn.makefile("r", encoding="utf-8") as lines:
-            for n, line in enumerate(lines, 1):
-                if not line.strip():
-                    continue
-                try:
-                    event = parse_event(json.loads(line), f"socket line {n}", self.keys.steps_cfg)
-                    self._queue.put((time.perf_counter(), event))
-                except (ValueError, json.JSONDecodeError) as e:
-                    logger.warning("operator feedback: skipped a bad socket event: %s", e)
+    def _read(self, conn: socket.socket, peer: str) -> None:
+        """One client's lines, in binary and decoded one by one, so no bytes can stop the reading."""
+        try:
+            with conn, conn.makefile("rb") as lines:
+                for n, line in enumerate(lines, 1):
+                    try:
+                        event = parse_line(line, f"{peer} line {n}", self.keys.steps_cfg)
+                    except EventError as e:
+                        logger.warning("operator feedback: skipped a bad socket event: %s", e)
+                        continue
+                    except Exception:
+                        logger.exception("operator feedback: skipped %s line %d, which could not be read", peer, n)
+                        continue
+                    if event is not None:
+                        self._queue.put((time.perf_counter(), event))
+        except OSError as e:
+            logger.warning("operator feedback: lost the connection from %s (%s)", peer, e)
+        except Exception:
+            logger.exception("operator feedback: stopped reading %s; its later events are lost", peer)
 
     def _update(self, step: int) -> None:
         if self._error is not None:

@@ -27,6 +27,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from pprint import pformat
 
+from draccus.utils import ParsingError
 from lerobot.configs import parser
 from lerobot.datasets import (
     LeRobotDataset,
@@ -46,6 +47,7 @@ from lerobot.utils.utils import init_logging, log_say
 from lerobot.utils.visualization_utils import init_visualization, shutdown_visualization
 
 from lerobot_orpa.devices import (
+    EventError,
     FeedbackDeviceConfig,
     KeyboardFeedbackDeviceConfig,
     make_feedback_device,
@@ -61,6 +63,7 @@ class OrpaRecordConfig(RecordConfig):
     feedback: FeedbackDeviceConfig = field(default_factory=KeyboardFeedbackDeviceConfig)
 
     def __post_init__(self):
+        self.feedback.validate()  # a bad events file stops the run before the robot and dataset are set up
         super().__post_init__()
         if self.resume:
             raise ValueError("--resume is not supported by lerobot-orpa-record; record into a new --dataset.root")
@@ -224,7 +227,12 @@ def record(cfg: OrpaRecordConfig) -> Path:
 
 def main():
     register_third_party_plugins()
-    record()
+    try:
+        record()
+    except ParsingError as e:  # draccus shows a config's own ValueError only as "Couldn't instantiate ..."
+        if isinstance(e.__cause__, EventError):
+            raise SystemExit(f"error: {e.__cause__}") from None
+        raise
 
 
 if __name__ == "__main__":

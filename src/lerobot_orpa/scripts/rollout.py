@@ -22,6 +22,7 @@ from copy import copy
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from draccus.utils import ParsingError
 from lerobot.configs import parser
 from lerobot.datasets import LeRobotDataset
 from lerobot.rollout import RolloutConfig, build_rollout_context
@@ -34,7 +35,7 @@ from lerobot.utils.import_utils import register_third_party_plugins
 from lerobot.utils.process import ProcessSignalHandler
 from lerobot.utils.utils import init_logging
 
-from lerobot_orpa.devices import FeedbackDeviceConfig, KeyboardFeedbackDeviceConfig, make_feedback_device
+from lerobot_orpa.devices import EventError, FeedbackDeviceConfig, KeyboardFeedbackDeviceConfig, make_feedback_device
 from lerobot_orpa.devices.columns import SessionFrames, session_columns, session_features
 from lerobot_orpa.devices.inference import FeedbackInference
 from lerobot_orpa.policies.act_orpa import processor_act_orpa  # noqa: F401  registers act_orpa's processor steps
@@ -47,6 +48,7 @@ class OrpaRolloutConfig(RolloutConfig):
     feedback: FeedbackDeviceConfig = field(default_factory=KeyboardFeedbackDeviceConfig)
 
     def __post_init__(self):
+        self.feedback.validate()  # a bad events file stops the run before the policy is loaded, the robot built
         super().__post_init__()
         if not isinstance(self.inference, SyncInferenceConfig):
             raise ValueError("--inference.type must be sync: feedback reaches act_orpa through select_action")
@@ -179,7 +181,12 @@ def rollout(cfg: OrpaRolloutConfig) -> FeedbackInference:
 
 def main():
     register_third_party_plugins()
-    rollout()
+    try:
+        rollout()
+    except ParsingError as e:  # draccus shows a config's own ValueError only as "Couldn't instantiate ..."
+        if isinstance(e.__cause__, EventError):
+            raise SystemExit(f"error: {e.__cause__}") from None
+        raise
 
 
 if __name__ == "__main__":
