@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 import torch
 from factories import make_tiny_act
+from hypothesis import example, given, settings
+from hypothesis import strategies as st
 from lerobot.configs import PreTrainedConfig
 from lerobot.policies.act.modeling_act import ACTPolicy
 from lerobot.policies.factory import make_pre_post_processors
@@ -17,6 +19,7 @@ from lerobot_orpa.feedback import DIRECTIONS, FEEDBACK_ARM, FEEDBACK_TOKEN, FEED
 from lerobot_orpa.kinematics import AlohaKinematics
 from lerobot_orpa.policies.act_ik.make_checkpoint import MakeCheckpointConfig, make_checkpoint
 from lerobot_orpa.policies.act_ik.modeling_act_ik import ActIkPolicy
+from lerobot_orpa.policies.frozen_base import PolicyConfigError
 from lerobot_orpa.sim import sample_object_pose, scripted_trajectory
 
 
@@ -151,6 +154,53 @@ def test_no_feedback_or_good_is_bit_identical_to_the_base(checkpoints):
         assert torch.equal(ours, theirs)
 
 
+@st.composite
+def finite_vectors(draw) -> torch.Tensor:
+    """6 values finite in their own precision, float32 or float64, of any size it holds (1e300 included)."""
+    dtype = draw(st.sampled_from([torch.float32, torch.float64]))
+    floats = st.floats(allow_nan=False, allow_infinity=False, width=32 if dtype == torch.float32 else 64)
+    return torch.tensor(draw(st.lists(floats, min_size=6, max_size=6)), dtype=dtype)
+
+
+@pytest.fixture(scope="module")
+def loaded(checkpoints) -> dict:
+    """mode -> (policy, preprocessor), loaded once for the property test's examples."""
+    out = {}
+    for mode in ("discrete", "continuous", "tracking"):
+        policy = load(checkpoints[mode])
+        out[mode] = policy, make_pre_post_processors(policy.config, pretrained_path=str(checkpoints[mode]))[0]
+    return out
+
+
+@settings(max_examples=20, deadline=None)
+@given(
+    mode=st.sampled_from(["discrete", "continuous", "tracking"]),
+    token=st.integers(0, 11),
+    arm=st.integers(0, 2),
+    vector=finite_vectors(),
+    seed=st.integers(0, 1000),
+)
+@example(mode="continuous", token=2, arm=0, vector=torch.tensor([1e20, 0, 0, 0, 0, 0]), seed=0)
+@example(mode="continuous", token=8, arm=2, vector=torch.tensor([0, -1e300, 0, 0, 0, 1e300], dtype=torch.float64),
+         seed=1)
+@example(mode="continuous", token=0, arm=1, vector=torch.tensor([0.01, 0, 0, 0, 0, 0]), seed=2)
+def test_any_finite_feedback_gives_finite_actions(loaded, mode, token, arm, vector, seed):
+    """The vector is clipped to feedback.VECTOR_LIMIT before the IK; token none is the base's own action."""
+    policy, pre = loaded[mode]
+    gen = torch.Generator().manual_seed(seed)
+    obs = {"observation.state": torch.randn(14, generator=gen) * 0.1,
+           "observation.environment_state": torch.rand(7, generator=gen) * 0.2}
+    fb = {FEEDBACK_TOKEN: torch.tensor([token]), FEEDBACK_VECTOR: vector, FEEDBACK_ARM: torch.tensor([arm])}
+    policy.reset()
+    plain = policy.select_action(pre(obs))
+    for predict in (policy.select_action, policy.predict_action_chunk):
+        policy.reset()
+        action = predict(pre({**obs, **fb}))
+        assert torch.isfinite(action).all()
+        if token == TOKEN_ID["none"]:
+            assert torch.equal(action if action.dim() == 2 else action[:, 0], plain)
+
+
 def test_feedback_changes_the_next_action(checkpoints):
     policy = load(checkpoints["discrete"])
     pre, _ = make_pre_post_processors(policy.config, pretrained_path=str(checkpoints["discrete"]))
@@ -172,9 +222,9 @@ def test_make_checkpoint_writes_act_ik_and_refuses_to_overwrite(checkpoints, tmp
     (tmp_path / "taken" / "file").write_text("x")
     with pytest.raises(FileExistsError, match="--out"):
         make_checkpoint(MakeCheckpointConfig(base=str(checkpoints["base"]), out=str(tmp_path / "taken")))
-    with pytest.raises(ValueError, match="policy.feedback_mode"):
+    with pytest.raises(PolicyConfigError, match="policy.feedback_mode"):
         make_checkpoint(MakeCheckpointConfig(base=str(checkpoints["base"]), out=str(tmp_path / "x"), feedback_mode="loud"))
-    with pytest.raises(ValueError, match="policy.joint_offset"):
+    with pytest.raises(PolicyConfigError, match="policy.joint_offset"):
         make_checkpoint(MakeCheckpointConfig(base=str(checkpoints["base"]), out=str(tmp_path / "x"), joint_offset="often"))
     assert not (tmp_path / "x").exists() and [p.name for p in tmp_path.iterdir()] == ["taken"]
 

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 import torch
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.policies.act.modeling_act import ACTPolicy
@@ -25,7 +25,7 @@ from lerobot_orpa.feedback import (
 from lerobot_orpa.policies.act_orpa.configuration_act_orpa import ActOrpaConfig
 from lerobot_orpa.policies.act_orpa.modeling_act_orpa import ActOrpaPolicy, read_feedback
 from lerobot_orpa.policies.act_orpa.processor_act_orpa import make_act_orpa_pre_post_processors
-from lerobot_orpa.policies.frozen_base import BasePolicyError, act_config_from_dict
+from lerobot_orpa.policies.frozen_base import BasePolicyError, PolicyConfigError, act_config_from_dict
 
 
 def orpa_config(base, **kw) -> ActOrpaConfig:
@@ -165,27 +165,54 @@ def test_base_stays_frozen_and_in_eval_mode_under_train(orpa):
     assert optim_ids == {id(p) for n, p in policy.named_parameters() if not n.startswith("base.")}
 
 
+@st.composite
+def finite_vectors(draw) -> torch.Tensor:
+    """6 values finite in their own precision, float32 or float64, of any size it holds (1e300 included)."""
+    dtype = draw(st.sampled_from([torch.float32, torch.float64]))
+    width = 32 if dtype == torch.float32 else 64
+    floats = st.floats(allow_nan=False, allow_infinity=False, width=width)
+    return torch.tensor(draw(st.lists(floats, min_size=6, max_size=6)), dtype=dtype)
+
+
+CLAMP = [0.01 * (i + 1) for i in range(STATE_DIM)]
+
+
+@pytest.fixture(scope="module")
+def clamped(base):
+    """An ORPA reading token and vector, its residual clamped per joint; each example gives it its own head."""
+    cfg = orpa_config(base, residual_clamp=CLAMP, feedback_mode="both")
+    return ActOrpaPolicy(cfg), *make_act_orpa_pre_post_processors(cfg)
+
+
 @settings(max_examples=25, deadline=None)
 @given(
-    token=st.integers(1, 11),
+    token=st.integers(0, 11),
     arm=st.integers(0, 2),
-    vector=st.lists(st.floats(-5, 5), min_size=6, max_size=6),
+    vector=finite_vectors(),
     head_scale=st.floats(0.1, 50),
     seed=st.integers(0, 1000),
 )
-def test_residual_clamp_holds_for_any_input(base, token, arm, vector, head_scale, seed):
-    clamp = [0.01 * (i + 1) for i in range(STATE_DIM)]
-    cfg = orpa_config(base, residual_clamp=clamp, feedback_mode="both")
-    policy = ActOrpaPolicy(cfg)
+@example(token=2, arm=1, vector=torch.tensor([1e20, 0, 0, 0, 0, 0]), head_scale=1.0, seed=0)
+@example(token=8, arm=0, vector=torch.tensor([-1e300, 1e300, 0, 0, 0, 1e300], dtype=torch.float64), head_scale=50.0,
+         seed=1)
+def test_any_finite_feedback_gives_finite_actions_within_the_residual_clamp(clamped, token, arm, vector, head_scale,
+                                                                            seed):
+    """The vector is clipped to feedback.VECTOR_LIMIT before the encoder, so no size, however large, overflows it;
+    token none is the base's own action whatever the vector says."""
+    policy, pre, post = clamped
     randomize_head(policy, head_scale)
-    pre, post = make_act_orpa_pre_post_processors(cfg)
     obs = observations(1, seed)[0]
     policy.reset()
     plain = post(policy.select_action(pre(obs)))
-    policy.reset()
-    fb = {FEEDBACK_TOKEN: torch.tensor([token]), FEEDBACK_VECTOR: torch.tensor(vector), FEEDBACK_ARM: torch.tensor([arm])}
-    corrected = post(policy.select_action(pre({**obs, **fb})))
-    assert ((corrected - plain).abs() <= torch.tensor(clamp) * (1 + 1e-5) + 1e-6).all()
+    fb = {FEEDBACK_TOKEN: torch.tensor([token]), FEEDBACK_VECTOR: vector, FEEDBACK_ARM: torch.tensor([arm])}
+    for predict in (policy.select_action, policy.predict_action_chunk):
+        policy.reset()
+        corrected = post(predict(pre({**obs, **fb})))
+        corrected = corrected[:, 0] if corrected.dim() == 3 else corrected
+        assert torch.isfinite(corrected).all()
+        assert ((corrected - plain).abs() <= torch.tensor(CLAMP) * (1 + 1e-5) + 1e-6).all()
+        if token == TOKEN_ID["none"]:
+            assert torch.equal(corrected, plain)
 
 
 @pytest.mark.parametrize("units", ["normalized", "joint"])
@@ -262,7 +289,7 @@ def test_save_load_gives_the_same_actions_without_the_base_folder(tmp_path, orpa
 
 
 def test_missing_base_policy_path_names_the_flag():
-    with pytest.raises(ValueError, match="policy.base_policy_path"):
+    with pytest.raises(PolicyConfigError, match="policy.base_policy_path"):
         ActOrpaConfig(device="cpu")
 
 
@@ -325,7 +352,7 @@ def test_unknown_words_and_bad_vectors_are_refused_at_the_source():
 
 
 def test_config_rejects_an_impossible_head_count(base):
-    with pytest.raises(ValueError, match="n_heads=6 does not divide policy.updater_dim=128"):
+    with pytest.raises(PolicyConfigError, match="n_heads=6 does not divide policy.updater_dim=128"):
         ActOrpaConfig(base_policy_path=str(base), n_heads=6, device="cpu")
 
 
@@ -401,14 +428,14 @@ def test_relative_weighting_counts_every_sample_as_the_share_of_its_perturbation
     # 1 for each sample above the floor, its size over the floor for the one below
     assert value.item() == pytest.approx((1 + 0.01 + 1) / 3, rel=1e-4)
     assert info["base_loss"] == pytest.approx(sizes.mean().item(), rel=1e-4)
-    with pytest.raises(ValueError, match="policy.loss_weighting='size'; use one of"):
+    with pytest.raises(PolicyConfigError, match="policy.loss_weighting='size'; use one of"):
         ActOrpaConfig(base_policy_path=str(base), loss_weighting="size", device="cpu")
-    with pytest.raises(ValueError, match="policy.residual_units='rad'; use one of"):
+    with pytest.raises(PolicyConfigError, match="policy.residual_units='rad'; use one of"):
         ActOrpaConfig(base_policy_path=str(base), residual_units="rad", device="cpu")
 
 
 def test_an_unknown_loss_names_the_flag(base):
-    with pytest.raises(ValueError, match="policy.loss='huber'; use one of"):
+    with pytest.raises(PolicyConfigError, match="policy.loss='huber'; use one of"):
         ActOrpaConfig(base_policy_path=str(base), loss="huber", device="cpu")
 
 
@@ -442,5 +469,5 @@ def test_size_noise_moves_only_the_said_components_and_only_in_training(base):
     discrete.train()
     discrete.forward(batch)
     torch.testing.assert_close(seen[-1], given)  # a discrete encoder reads no size: nothing drawn
-    with pytest.raises(ValueError, match="policy.feedback_size_noise"):
+    with pytest.raises(PolicyConfigError, match="policy.feedback_size_noise"):
         ActOrpaConfig(base_policy_path=str(base), feedback_size_noise=[0.01], device="cpu")

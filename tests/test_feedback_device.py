@@ -23,6 +23,7 @@ from lerobot_orpa.devices import (
 )
 from lerobot_orpa.devices.scripted import ScriptedFeedbackDevice
 from lerobot_orpa.devices.socket_device import SocketFeedbackDevice
+from lerobot_orpa.errors import ConfigError
 from lerobot_orpa.feedback import DIRECTIONS, NO_FEEDBACK, VOCAB
 
 STEPS = MagnitudeSteps(translation_step=0.01, rotation_step=0.05, max_steps=4, shift_steps=3)
@@ -207,7 +208,7 @@ def test_events_from_stdin_are_read_and_checked_when_the_device_is_made(monkeypa
     assert [device.poll(s).token for s in range(4)] == ["none", "none", "too_high", "too_high"]
 
     monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(b'{"step": 2, "key": "x"}\n')))
-    with pytest.raises(ValueError, match="^<stdin>:1: key 'x' is not mapped"):
+    with pytest.raises(ConfigError, match="^<stdin>:1: key 'x' is not mapped"):
         ScriptedFeedbackDeviceConfig(path="-").validate()
 
 

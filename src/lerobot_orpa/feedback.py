@@ -7,7 +7,9 @@ apart between producers and consumers. See docs/CONVENTIONS.md.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from numbers import Integral
 
 import numpy as np
 
@@ -19,6 +21,10 @@ FEEDBACK_KEYS = (FEEDBACK_TOKEN, FEEDBACK_VECTOR, FEEDBACK_ARM)
 PERTURBED_ACTION = "observation.perturbed_action"
 
 VECTOR_DIM = 6
+# The largest error a policy reads per vector component: 0.5 m for dx, dy, dz (25 times a word's 2 cm step), pi rad
+# for droll, dpitch, dyaw (any larger turn is a smaller one the other way). act_orpa and act_ik clip the vector to
+# it before their networks and solvers, so no finite value, however large, can overflow them (docs/CONVENTIONS.md).
+VECTOR_LIMIT = (0.5, 0.5, 0.5, math.pi, math.pi, math.pi)
 VOCAB = (
     "none",
     "good",
@@ -87,16 +93,20 @@ class FeedbackError(ValueError):
 
 
 def token_id(name: str) -> int:
+    if not isinstance(name, str):
+        raise FeedbackError(f"feedback token {name!r} is a {type(name).__name__}; give a word, one of {list(VOCAB)}")
     if name not in TOKEN_ID:
         raise FeedbackError(f"unknown feedback token {name!r}; use one of {list(VOCAB)}")
     return TOKEN_ID[name]
 
 
 def arm_id(name: str | int) -> int:
-    if isinstance(name, int):
+    if isinstance(name, Integral) and not isinstance(name, (bool, np.bool_)):
         if name not in range(len(ARMS)):
             raise FeedbackError(f"unknown feedback arm {name}; use 0 (both), 1 (left) or 2 (right)")
-        return name
+        return int(name)
+    if not isinstance(name, str):
+        raise FeedbackError(f"feedback arm {name!r} is a {type(name).__name__}; give 0 (both), 1 (left) or 2 (right)")
     if name not in ARM_ID:
         raise FeedbackError(f"unknown feedback arm {name!r}; use one of {list(ARMS)}")
     return ARM_ID[name]
@@ -132,14 +142,26 @@ class Feedback:
     def __post_init__(self):
         token_id(self.token)
         self.arm = arm_id(self.arm)
-        self.vector = np.asarray(self.vector, dtype=np.float32).reshape(-1)
-        if self.vector.shape != (VECTOR_DIM,):
+        vector = np.asarray(self.vector)
+        if vector.dtype.kind not in "iuf":  # text, bools, None or mixed objects
             raise FeedbackError(
-                f"feedback vector has {self.vector.shape[0]} values; give {VECTOR_DIM} "
-                "(dx, dy, dz, droll, dpitch, dyaw)"
+                f"feedback vector {self.vector!r} is not {VECTOR_DIM} numbers; give dx, dy, dz [m], droll, dpitch, "
+                "dyaw [rad]"
             )
-        if not np.isfinite(self.vector).all():
-            raise FeedbackError(f"feedback vector {self.vector.tolist()} is not finite; give finite values")
+        if vector.shape != (VECTOR_DIM,):
+            raise FeedbackError(
+                f"feedback vector has shape {vector.shape}; give {VECTOR_DIM} values, shape ({VECTOR_DIM},): "
+                "dx, dy, dz [m], droll, dpitch, dyaw [rad]"
+            )
+        vector = vector.astype(np.float64)
+        if not np.isfinite(vector).all():
+            raise FeedbackError(f"feedback vector {vector.tolist()} is not finite; give finite values")
+        if (np.abs(vector) > np.finfo(np.float32).max).any():
+            raise FeedbackError(
+                f"feedback vector {vector.tolist()} does not fit float32; give metres and radians (a policy reads "
+                f"at most {VECTOR_LIMIT[0]} m and {VECTOR_LIMIT[3]:.4g} rad a component)"
+            )
+        self.vector = vector.astype(np.float32)
 
     @classmethod
     def directional(cls, token: str, magnitude: float, arm: int | str = 0) -> Feedback:

@@ -6,7 +6,9 @@ from dataclasses import dataclass
 
 import draccus
 
-from .events import FeedbackEvent, read_events
+from lerobot_orpa.errors import ConfigError
+
+from .events import EventError, FeedbackEvent, read_events
 from .keymap import MagnitudeSteps
 
 
@@ -58,7 +60,11 @@ class ScriptedFeedbackDeviceConfig(FeedbackDeviceConfig):
         self._script: list[FeedbackEvent] | None = None
 
     def validate(self) -> None:
-        self.script()
+        """Raises ConfigError, which lerobot's parser prints as the message itself."""
+        try:
+            self.script()
+        except (EventError, FileNotFoundError) as e:
+            raise ConfigError(str(e)) from e
 
     def script(self) -> list[FeedbackEvent]:
         """The events at --feedback.path, read and checked once (stdin can be read only once)."""

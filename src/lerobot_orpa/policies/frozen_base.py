@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -14,10 +15,71 @@ from lerobot.policies.act.configuration_act import ACTConfig
 from lerobot.policies.act.modeling_act import ACTPolicy
 from lerobot.processor import NormalizerProcessorStep, PolicyProcessorPipeline
 from lerobot.utils.constants import ACTION, POLICY_PREPROCESSOR_DEFAULT_NAME
+from safetensors import SafetensorError, safe_open
+from torch import Tensor
+
+from lerobot_orpa.errors import ConfigError
 
 
-class BasePolicyError(ValueError):
+class PolicyConfigError(ConfigError):
+    """A policy setting that cannot work (through lerobot-train and lerobot-eval, see ConfigError)."""
+
+
+class BasePolicyError(PolicyConfigError):
     """The base checkpoint cannot serve as ORPA's frozen ACT; the message names the field and the fix."""
+
+
+class CheckpointError(ValueError):
+    """A checkpoint folder with a missing, truncated or corrupted file; the message names the file and the fix."""
+
+
+class NonFiniteActionError(ValueError):
+    """An action holding NaN or inf, which a policy refuses to return; the message names the cause and the fix."""
+
+
+def check_checkpoint(path: str | Path, fix: str) -> None:
+    """A local checkpoint folder's config.json and model.safetensors present, and every JSON and safetensors file
+    in it readable, before anything loads it: a half-copied or corrupted file is then named with its path rather
+    than failing deep inside json or safetensors. Hub ids (not a local folder) are left to the Hub download."""
+    folder = Path(path)
+    if not folder.is_dir():
+        return
+    missing = [name for name in ("config.json", "model.safetensors") if not (folder / name).is_file()]
+    if missing:
+        raise CheckpointError(f"{folder} holds no {' or '.join(missing)}, so it is no saved policy; {fix}")
+    for file in sorted(folder.glob("*.json")):
+        try:
+            json.loads(file.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+            raise CheckpointError(f"{file} is not readable JSON ({e}); {fix}") from e
+    for file in sorted(folder.glob("*.safetensors")):
+        try:
+            with safe_open(file, framework="pt"):
+                pass
+        except (OSError, SafetensorError) as e:
+            raise CheckpointError(f"{file} is truncated or not a safetensors file ({e}); {fix}") from e
+
+
+def check_finite_action(policy, action: Tensor, batch: dict[str, Tensor]) -> Tensor:
+    """`action` itself if all finite; else the policy is reset (its next call plans afresh from its own
+    observation) and an error names where the NaN or inf came from, so none ever reaches a robot."""
+    if torch.isfinite(action).all():
+        return action
+    policy.reset()
+    samples = (~torch.isfinite(action)).reshape(action.shape[0], -1).any(1).nonzero().flatten().tolist()
+    bad = sorted(
+        k for k, v in batch.items() if isinstance(v, Tensor) and v.is_floating_point() and not torch.isfinite(v).all()
+    )
+    if bad:
+        cause = (f"the observation holds NaN or inf in {bad}; fix what sends it (a robot's or env's reading, or "
+                 "normalization stats with NaN or a zero range)")
+    else:
+        cause = ("its observation is finite, so the checkpoint's weights or normalization stats hold NaN or inf, or "
+                 "the observation lies far outside what the base was trained on; re-train or re-save the checkpoint, "
+                 "or check the observation's units")
+    raise NonFiniteActionError(
+        f"{policy.name} computed a non-finite action for sample(s) {samples} and returns none: {cause}"
+    )
 
 
 def act_config_from_dict(data: dict[str, Any]) -> ACTConfig:
@@ -33,20 +95,39 @@ def act_config_to_dict(config: ACTConfig) -> dict[str, Any]:
         return {"type": "act", **draccus.encode(config)}
 
 
+CHECKPOINT_FIX = ("re-save or re-train the policy, or point --policy.path at a whole checkpoint folder "
+                  "(lerobot-train writes checkpoints/<step>/pretrained_model)")
+BASE_FIX = ("point --policy.base_policy_path at a whole ACT checkpoint folder (e.g. "
+            "outputs/act/checkpoints/last/pretrained_model) or a Hub id, or re-save or re-train the base ACT")
+
+
+def check_base(path: str | Path) -> None:
+    """check_checkpoint for the base, its error naming the flag."""
+    try:
+        check_checkpoint(path, BASE_FIX)
+    except CheckpointError as e:
+        raise BasePolicyError(f"policy.base_policy_path={path!s}: {e}") from e
+
+
 def read_act_config(path: str | Path) -> dict[str, Any]:
-    """The base's config.json as a dict, with a clear error when the folder holds no ACT checkpoint."""
+    """The base's config.json as a dict, with a clear error when the folder holds no whole ACT checkpoint."""
     try:
         config = PreTrainedConfig.from_pretrained(path)
-    except Exception as e:  # a missing folder, a Hub id offline, or an unregistered type
-        raise BasePolicyError(
-            f"policy.base_policy_path={path!s} holds no readable lerobot policy ({e}); point it at an ACT "
-            "checkpoint folder (e.g. outputs/act/checkpoints/last/pretrained_model) or a Hub id."
-        ) from e
+    except Exception as e:  # a missing folder, a Hub id offline, corrupted JSON, or an unregistered type
+        file = Path(path) / "config.json"
+        if file.is_file():
+            what = f": {file} is no readable lerobot policy config"
+        elif Path(path).exists():
+            what = " holds no lerobot policy"
+        else:
+            what = " is neither a folder here nor a Hub id that could be fetched"
+        raise BasePolicyError(f"policy.base_policy_path={path!s}{what} ({type(e).__name__}: {e}); {BASE_FIX}") from e
     if not isinstance(config, ACTConfig):
         raise BasePolicyError(
             f"policy.base_policy_path={path!s} is a '{config.type}' checkpoint, not an ACT one; ORPA adapts a "
             "pretrained ACT: train one with `lerobot-train --policy.type=act` and point base_policy_path at it."
         )
+    check_base(path)
     return act_config_to_dict(config)
 
 
@@ -80,6 +161,7 @@ def build_act(config_dict: dict[str, Any]) -> ACTPolicy:
 
 
 def load_act(path: str | Path, config_dict: dict[str, Any]) -> ACTPolicy:
+    check_base(path)
     config = act_config_from_dict(config_dict)
     config.device = "cpu"
     return freeze(ACTPolicy.from_pretrained(path, config=config, strict=True))
@@ -130,7 +212,7 @@ class FrozenACTConfig(PreTrainedConfig):
         super().__post_init__()
         if self.base_config is None:
             if self.base_policy_path is None:
-                raise ValueError(
+                raise PolicyConfigError(
                     f"policy.base_policy_path is not set; {self.type} adapts a pretrained ACT: pass "
                     "--policy.base_policy_path=<ACT checkpoint folder or Hub id>"
                 )

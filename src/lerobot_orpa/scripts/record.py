@@ -27,7 +27,6 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from pprint import pformat
 
-from draccus.utils import ParsingError
 from lerobot.configs import parser
 from lerobot.datasets import (
     LeRobotDataset,
@@ -47,7 +46,6 @@ from lerobot.utils.utils import init_logging, log_say
 from lerobot.utils.visualization_utils import init_visualization, shutdown_visualization
 
 from lerobot_orpa.devices import (
-    EventError,
     FeedbackDeviceConfig,
     KeyboardFeedbackDeviceConfig,
     make_feedback_device,
@@ -227,12 +225,7 @@ def record(cfg: OrpaRecordConfig) -> Path:
 
 def main():
     register_third_party_plugins()
-    try:
-        record()
-    except ParsingError as e:  # draccus shows a config's own ValueError only as "Couldn't instantiate ..."
-        if isinstance(e.__cause__, EventError):
-            raise SystemExit(f"error: {e.__cause__}") from None
-        raise
+    record()
 
 
 if __name__ == "__main__":

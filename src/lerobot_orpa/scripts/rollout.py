@@ -22,7 +22,6 @@ from copy import copy
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from draccus.utils import ParsingError
 from lerobot.configs import parser
 from lerobot.datasets import LeRobotDataset
 from lerobot.rollout import RolloutConfig, build_rollout_context
@@ -35,7 +34,7 @@ from lerobot.utils.import_utils import register_third_party_plugins
 from lerobot.utils.process import ProcessSignalHandler
 from lerobot.utils.utils import init_logging
 
-from lerobot_orpa.devices import EventError, FeedbackDeviceConfig, KeyboardFeedbackDeviceConfig, make_feedback_device
+from lerobot_orpa.devices import FeedbackDeviceConfig, KeyboardFeedbackDeviceConfig, make_feedback_device
 from lerobot_orpa.devices.columns import SessionFrames, session_columns, session_features
 from lerobot_orpa.devices.inference import FeedbackInference
 from lerobot_orpa.policies.act_orpa import processor_act_orpa  # noqa: F401  registers act_orpa's processor steps
@@ -181,12 +180,7 @@ def rollout(cfg: OrpaRolloutConfig) -> FeedbackInference:
 
 def main():
     register_third_party_plugins()
-    try:
-        rollout()
-    except ParsingError as e:  # draccus shows a config's own ValueError only as "Couldn't instantiate ..."
-        if isinstance(e.__cause__, EventError):
-            raise SystemExit(f"error: {e.__cause__}") from None
-        raise
+    rollout()
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from lerobot.configs import PreTrainedConfig
 
-from lerobot_orpa.policies.frozen_base import FrozenACTConfig
+from lerobot_orpa.policies.frozen_base import FrozenACTConfig, PolicyConfigError
 
 FEEDBACK_MODES = ("discrete", "continuous")
 JOINT_OFFSETS = ("fixed", "tracking")
@@ -38,11 +38,11 @@ class ActIkConfig(FrozenACTConfig):
     def __post_init__(self):
         super().__post_init__()
         if self.feedback_mode not in FEEDBACK_MODES:
-            raise ValueError(f"policy.feedback_mode={self.feedback_mode!r}; use one of {list(FEEDBACK_MODES)}")
+            raise PolicyConfigError(f"policy.feedback_mode={self.feedback_mode!r}; use one of {list(FEEDBACK_MODES)}")
         if self.joint_offset not in JOINT_OFFSETS:
-            raise ValueError(f"policy.joint_offset={self.joint_offset!r}; use one of {list(JOINT_OFFSETS)}")
+            raise PolicyConfigError(f"policy.joint_offset={self.joint_offset!r}; use one of {list(JOINT_OFFSETS)}")
         if self.offset_size <= 0 or self.rotation_size <= 0:
-            raise ValueError(
+            raise PolicyConfigError(
                 f"policy.offset_size={self.offset_size}, policy.rotation_size={self.rotation_size}; "
                 "give positive metres / radians"
             )

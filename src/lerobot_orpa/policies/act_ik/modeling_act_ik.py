@@ -20,13 +20,19 @@ from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION
 from torch import Tensor
 
-from lerobot_orpa.feedback import ARMS, DIRECTIONS, VOCAB
+from lerobot_orpa.feedback import ARMS, DIRECTIONS, NONE, VOCAB
 from lerobot_orpa.kinematics import AlohaKinematics
 from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES, StreamShift
 from lerobot_orpa.policies.act_ik.configuration_act_ik import ActIkConfig
 from lerobot_orpa.policies.act_ik.processor_act_ik import make_act_ik_pre_post_processors  # noqa: F401  (registers its steps)
 from lerobot_orpa.policies.act_orpa.modeling_act_orpa import read_feedback
-from lerobot_orpa.policies.frozen_base import FrozenACT, build_act
+from lerobot_orpa.policies.frozen_base import (
+    CHECKPOINT_FIX,
+    FrozenACT,
+    build_act,
+    check_checkpoint,
+    check_finite_action,
+)
 
 
 def action_affine(config, stats) -> tuple[Tensor, Tensor]:
@@ -67,7 +73,9 @@ class ActIkPolicy(PreTrainedPolicy):
 
     @classmethod
     def from_pretrained(cls, pretrained_name_or_path, **kwargs):
-        """The base's weights come from this checkpoint, so the base folder may be gone."""
+        """The base's weights come from this checkpoint, so the base folder may be gone. Its files are checked
+        first, so a truncated or corrupted one is named."""
+        check_checkpoint(pretrained_name_or_path, CHECKPOINT_FIX)
         kwargs.setdefault("strict", True)
         return super().from_pretrained(pretrained_name_or_path, weights_from_checkpoint=True, **kwargs)
 
@@ -82,9 +90,10 @@ class ActIkPolicy(PreTrainedPolicy):
         raise NotImplementedError("act_ik has nothing to train: make a checkpoint with make_checkpoint")
 
     def ee_offset(self, token: int, vector: np.ndarray) -> np.ndarray | None:
-        """The 6-d end-effector correction for one sample's feedback, None if it asks for none."""
+        """The 6-d end-effector correction for one sample's feedback, None if it asks for none (token none: no
+        feedback, whatever the vector holds)."""
         if self.config.feedback_mode == "continuous":
-            return -vector.astype(np.float64) if np.any(vector) else None
+            return -vector.astype(np.float64) if token != NONE and np.any(vector) else None
         return self._token_offsets.get(token)
 
     def _joint_delta(self, i: int, q: np.ndarray, arm: str, offset: np.ndarray) -> np.ndarray:
@@ -113,11 +122,14 @@ class ActIkPolicy(PreTrainedPolicy):
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor]) -> Tensor:
-        chunk = self.base.predict_action_chunk(batch)
-        return torch.stack([self.correct(chunk[:, t], batch) for t in range(chunk.shape[1])], dim=1)
+        """The base's chunk, checked finite before the IK sees it, each step corrected, checked again."""
+        chunk = check_finite_action(self, self.base.predict_action_chunk(batch), batch)
+        corrected = torch.stack([self.correct(chunk[:, t], batch) for t in range(chunk.shape[1])], dim=1)
+        return check_finite_action(self, corrected, batch)
 
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor]) -> Tensor:
         if self.training:  # a full eval() walk every step costs milliseconds
             self.eval()
-        return self.correct(self.base.select_action(batch), batch)
+        action = check_finite_action(self, self.base.select_action(batch), batch)
+        return check_finite_action(self, self.correct(action, batch), batch)

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 from lerobot.configs import PreTrainedConfig
 from lerobot.optim import AdamConfig
 
-from lerobot_orpa.policies.frozen_base import FrozenACTConfig
+from lerobot_orpa.policies.frozen_base import FrozenACTConfig, PolicyConfigError
 
 FEEDBACK_MODES = ("discrete", "continuous", "both")
 BASE_CHUNK_SOURCES = ("policy", "dataset")
@@ -71,34 +71,34 @@ class ActOrpaConfig(FrozenACTConfig):
     def __post_init__(self):
         super().__post_init__()
         if self.feedback_mode not in FEEDBACK_MODES:
-            raise ValueError(f"policy.feedback_mode={self.feedback_mode!r}; use one of {list(FEEDBACK_MODES)}")
+            raise PolicyConfigError(f"policy.feedback_mode={self.feedback_mode!r}; use one of {list(FEEDBACK_MODES)}")
         if self.base_chunk_source not in BASE_CHUNK_SOURCES:
-            raise ValueError(
+            raise PolicyConfigError(
                 f"policy.base_chunk_source={self.base_chunk_source!r}; use one of {list(BASE_CHUNK_SOURCES)}"
             )
         if self.loss not in LOSSES:
-            raise ValueError(f"policy.loss={self.loss!r}; use one of {list(LOSSES)}")
+            raise PolicyConfigError(f"policy.loss={self.loss!r}; use one of {list(LOSSES)}")
         if self.residual_units not in RESIDUAL_UNITS:
-            raise ValueError(
+            raise PolicyConfigError(
                 f"policy.residual_units={self.residual_units!r}; use one of {list(RESIDUAL_UNITS)}"
             )
         if self.loss_weighting not in LOSS_WEIGHTINGS:
-            raise ValueError(
+            raise PolicyConfigError(
                 f"policy.loss_weighting={self.loss_weighting!r}; use one of {list(LOSS_WEIGHTINGS)}"
             )
         if self.updater_dim % self.n_heads:
-            raise ValueError(
+            raise PolicyConfigError(
                 f"policy.n_heads={self.n_heads} does not divide policy.updater_dim={self.updater_dim}; "
                 "pick a divisor (e.g. 8 for 128)"
             )
         if len(self.residual_clamp) not in (1, 14) or min(self.residual_clamp) <= 0:
-            raise ValueError(
+            raise PolicyConfigError(
                 f"policy.residual_clamp={self.residual_clamp}; give one positive limit or one per action joint"
             )
         if len(self.feedback_vector_scale) != 6 or min(self.feedback_vector_scale) <= 0:
-            raise ValueError("policy.feedback_vector_scale needs 6 positive values (m, m, m, rad, rad, rad)")
+            raise PolicyConfigError("policy.feedback_vector_scale needs 6 positive values (m, m, m, rad, rad, rad)")
         if len(self.feedback_size_noise) != 2 or min(self.feedback_size_noise) < 0:
-            raise ValueError(
+            raise PolicyConfigError(
                 f"policy.feedback_size_noise={self.feedback_size_noise}; give 2 values >= 0: metres, radians"
             )
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
 
+import numpy as np
 import torch
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
@@ -18,13 +19,22 @@ from lerobot_orpa.feedback import (
     NONE,
     PERTURBED_ACTION,
     VECTOR_DIM,
+    VECTOR_LIMIT,
     VOCAB,
     FeedbackError,
 )
 from lerobot_orpa.policies.act_orpa.configuration_act_orpa import ActOrpaConfig
 from lerobot_orpa.policies.act_orpa.encoder import FeedbackEncoder
 from lerobot_orpa.policies.act_orpa.updater import PolicyUpdater
-from lerobot_orpa.policies.frozen_base import action_scale, build_act, load_act, read_base_stats
+from lerobot_orpa.policies.frozen_base import (
+    CHECKPOINT_FIX,
+    action_scale,
+    build_act,
+    check_checkpoint,
+    check_finite_action,
+    load_act,
+    read_base_stats,
+)
 
 BACKBONE_FEATURE_DIM = {"resnet18": 512, "resnet34": 512}
 # loss_weighting=relative: a sample's perturbation counts as at least this (rad a joint), so the zero targets
@@ -51,38 +61,58 @@ class FeedbackBatch:
         )
 
 
+def _numbers(batch: dict[str, Tensor], key: str, device, what: str) -> Tensor:
+    """The batch's value for key as a tensor of real numbers; a word, a bool or anything else is refused."""
+    value = batch[key]
+    if isinstance(value, (str, bytes)) or (isinstance(value, np.ndarray) and value.dtype.kind in "USO"):
+        raise FeedbackError(f"{key}={value!r} is text; give {what}")
+    try:
+        tensor = torch.as_tensor(value, device=device)
+    except (TypeError, ValueError, RuntimeError) as e:
+        raise FeedbackError(f"{key}={value!r} is not numbers ({e}); give {what}") from e
+    if tensor.dtype == torch.bool or tensor.is_complex():
+        raise FeedbackError(f"{key}={value!r} is {tensor.dtype}; give {what}")
+    return tensor
+
+
 def _integral(batch: dict[str, Tensor], key: str, size: int, n: int, device, what: str) -> Tensor:
-    value = batch.get(key)
-    if value is None:
+    """(n,) long: one index per sample, given as (n,) or (n, 1) (lerobot's batches), or a scalar for n = 1."""
+    if batch.get(key) is None:
         return torch.zeros(n, dtype=torch.long, device=device)
-    value = torch.as_tensor(value, device=device).reshape(-1)
-    if value.shape[0] != n:
-        raise FeedbackError(f"{key} has {value.shape[0]} values for a batch of {n}; give one per sample")
-    if not torch.isfinite(value.float()).all() or (value.float() != value.float().round()).any():
+    value = _numbers(batch, key, device, what)
+    if tuple(value.shape) not in ((n,), (n, 1)) and not (n == 1 and value.dim() == 0):
+        raise FeedbackError(
+            f"{key} has shape {tuple(value.shape)} for a batch of {n}; give ({n}, 1): one index per sample, {what}"
+        )
+    value = value.reshape(n)
+    if value.is_floating_point() and (not torch.isfinite(value).all() or (value != value.round()).any()):
         raise FeedbackError(f"{key}={value.tolist()} is not an integer index; give {what}")
-    value = value.long()
     if (value < 0).any() or (value >= size).any():
         raise FeedbackError(f"{key}={value.tolist()} is outside 0..{size - 1}; give {what}")
-    return value
+    return value.long()
 
 
 def read_feedback(batch: dict[str, Tensor], n: int, device: torch.device) -> FeedbackBatch:
-    """The batch's feedback, validated; absent keys mean no feedback."""
-    token = _integral(batch, FEEDBACK_TOKEN, len(VOCAB), n, device, f"an index into {list(VOCAB)}")
+    """The batch's feedback, validated, its vector clipped to feedback.VECTOR_LIMIT (so any finite size leaves the
+    encoder and the IK finite); absent keys mean no feedback."""
+    token = _integral(
+        batch, FEEDBACK_TOKEN, len(VOCAB), n, device, f"an index into {list(VOCAB)} (feedback.TOKEN_ID[word])"
+    )
     arm = _integral(batch, FEEDBACK_ARM, len(ARMS), n, device, "0 (both), 1 (left) or 2 (right)")
-    vector = batch.get(FEEDBACK_VECTOR)
-    if vector is None:
-        vector = torch.zeros(n, VECTOR_DIM, device=device)
-    else:
-        vector = torch.as_tensor(vector, device=device).float()
-        if vector.numel() != n * VECTOR_DIM:
-            raise FeedbackError(
-                f"{FEEDBACK_VECTOR} has shape {tuple(vector.shape)}; give ({n}, {VECTOR_DIM}): "
-                "dx, dy, dz [m], droll, dpitch, dyaw [rad]"
-            )
-        vector = vector.reshape(n, VECTOR_DIM)
-        if not torch.isfinite(vector).all():
-            raise FeedbackError(f"{FEEDBACK_VECTOR} holds NaN or inf; give finite values (zeros if unknown)")
+    if batch.get(FEEDBACK_VECTOR) is None:
+        return FeedbackBatch(token=token, vector=torch.zeros(n, VECTOR_DIM, device=device), arm=arm)
+    what = f"({n}, {VECTOR_DIM}) numbers: dx, dy, dz [m], droll, dpitch, dyaw [rad]"
+    vector = _numbers(batch, FEEDBACK_VECTOR, device, what)
+    if tuple(vector.shape) != (n, VECTOR_DIM) and not (n == 1 and tuple(vector.shape) == (VECTOR_DIM,)):
+        raise FeedbackError(f"{FEEDBACK_VECTOR} has shape {tuple(vector.shape)}; give {what}")
+    if not vector.is_floating_point():
+        vector = vector.float()
+    vector = vector.reshape(n, VECTOR_DIM)
+    if not torch.isfinite(vector).all():
+        raise FeedbackError(f"{FEEDBACK_VECTOR} holds NaN or inf; give finite values (zeros if unknown)")
+    # Clipped in the given precision: a float64 1e300 is finite there, but inf once cast to float32.
+    limit = torch.tensor(VECTOR_LIMIT, dtype=vector.dtype, device=device)
+    vector = vector.clamp(-limit, limit).float()
     return FeedbackBatch(token=token, vector=vector, arm=arm)
 
 
@@ -153,7 +183,9 @@ class ActOrpaPolicy(PreTrainedPolicy):
 
     @classmethod
     def from_pretrained(cls, pretrained_name_or_path, **kwargs):
-        """The base's weights come from this checkpoint, so the base folder may be gone."""
+        """The base's weights come from this checkpoint, so the base folder may be gone. Its files are checked
+        first, so a truncated or corrupted one is named."""
+        check_checkpoint(pretrained_name_or_path, CHECKPOINT_FIX)
         kwargs.setdefault("strict", True)
         return super().from_pretrained(pretrained_name_or_path, weights_from_checkpoint=True, **kwargs)
 
@@ -236,7 +268,7 @@ class ActOrpaPolicy(PreTrainedPolicy):
         self._ensure_eval()
         chunk, maps = self._base_chunk(batch)
         feedback = read_feedback(batch, chunk.shape[0], chunk.device)
-        return self._corrected(feedback, chunk, self._context_of(batch, maps))
+        return check_finite_action(self, self._corrected(feedback, chunk, self._context_of(batch, maps)), batch)
 
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor]) -> Tensor:
@@ -255,7 +287,7 @@ class ActOrpaPolicy(PreTrainedPolicy):
         if not feedback.same_as(self._feedback):
             self._final = self._corrected(feedback, self._chunk, self._context)[:, : self.config.n_action_steps]
             self._feedback = feedback
-        action = self._final[:, self._step]
+        action = check_finite_action(self, self._final[:, self._step], batch)
         self._step += 1
         return action
 
@@ -267,10 +299,10 @@ class ActOrpaPolicy(PreTrainedPolicy):
         action = self.base.temporal_ensembler.update(chunk)
         self._chunk, self._step = action[:, None], 1
         feedback = read_feedback(batch, chunk.shape[0], chunk.device)
-        if not feedback.given.any():
-            return action
-        residual = self._residual(feedback, chunk, self._context_of(batch, maps))[:, 0]
-        return torch.where(feedback.given[:, None], action + residual, action)
+        if feedback.given.any():
+            residual = self._residual(feedback, chunk, self._context_of(batch, maps))[:, 0]
+            action = torch.where(feedback.given[:, None], action + residual, action)
+        return check_finite_action(self, action, batch)
 
     def base_action(self) -> Tensor:
         """The frozen base's own (normalized) action for the step select_action last returned, before the residual."""

@@ -28,22 +28,32 @@ from lerobot_orpa.policies.frozen_base import act_config_from_dict, read_base_st
 @ProcessorStepRegistry.register(name="orpa_feedback_batch_processor")
 @dataclass
 class FeedbackBatchStep(ObservationProcessorStep):
-    """Adds the batch dimension to unbatched feedback and makes token / arm integer indices.
+    """Adds the batch dimension to unbatched feedback ((B, 1) indices, (B, 6) vectors) and makes token / arm
+    integer indices.
 
-    lerobot's own batch step only knows state and image keys, and env observations arrive as float.
+    lerobot's own batch step only knows state and image keys, and env observations arrive as float. Values
+    that are not numbers (a word, a bool) pass untouched, for the policy to refuse with what to give.
     """
 
     def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
         observation = dict(observation)
         for key in FEEDBACK_KEYS:
-            if key not in observation:
+            if key not in observation or isinstance(observation[key], (str, bytes)):
                 continue
-            value = torch.as_tensor(observation[key])
+            try:
+                value = torch.as_tensor(observation[key])
+            except (TypeError, ValueError, RuntimeError):
+                continue
+            if value.dtype == torch.bool or value.is_complex():
+                continue
+            index = key in (FEEDBACK_TOKEN, FEEDBACK_ARM)
             if value.dim() <= 1:
-                value = value.reshape(1, -1)
-            if key in (FEEDBACK_TOKEN, FEEDBACK_ARM) and value.dtype != torch.long:
-                # Non-integral values are kept as they are so that the policy can reject them.
-                if torch.isfinite(value).all() and (value == value.round()).all():
+                # One index per sample: a frame's () or (1,) and a training batch's (B,) (lerobot collates the
+                # (1,)-shaped feature so) become (B, 1); a frame's (6,) vector becomes (1, 6).
+                value = value.reshape(-1, 1) if index else value.reshape(1, -1)
+            if index and value.dtype != torch.long:
+                # Non-integral (or huge) values are kept as they are so that the policy can reject them.
+                if torch.isfinite(value).all() and (value == value.round()).all() and (value.abs() < 2**31).all():
                     value = value.long()
             observation[key] = value
         return observation
