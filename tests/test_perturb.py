@@ -3,6 +3,7 @@ alignment, determinism, bad input, all-or-nothing writes."""
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 
@@ -35,9 +36,10 @@ GRASP = dict(PHASES[TASK])["grasp"]
 MAG = 0.03
 
 
-def make_demo(root, n_episodes=1, images=None, action_dim=14, state=True, env_state=True, record=True):
+def make_demo(root, n_episodes=1, images=None, action_dim=14, state=True, env_state=True, record=True, nan=None):
     """A demo dataset as lerobot-orpa-sim-record writes one: scripted episodes replayed in the joint task,
-    with the initial object pose in meta/orpa_episodes.jsonl. images: (height, width) of a top camera."""
+    with the initial object pose in meta/orpa_episodes.jsonl. images: (height, width) of a top camera.
+    nan: (key, frame) of the last episode whose value is NaN, a corrupt source."""
     features = {"action": {"dtype": "float32", "shape": (action_dim,), "names": None}}
     if state:
         features["observation.state"] = {"dtype": "float32", "shape": (14,), "names": None}
@@ -54,7 +56,7 @@ def make_demo(root, n_episodes=1, images=None, action_dim=14, state=True, env_st
         actions = scripted_trajectory(TASK, pose)
         sim = AlohaSim(TASK, ("top",) if images else (), *(images or (480, 640)))
         sim.reset(pose)
-        for action in actions:
+        for t, action in enumerate(actions):
             frame = {"action": action[:action_dim].astype(np.float32), "task": "transfer the cube"}
             if state:
                 frame["observation.state"] = sim.qpos().astype(np.float32)
@@ -62,6 +64,8 @@ def make_demo(root, n_episodes=1, images=None, action_dim=14, state=True, env_st
                 frame["observation.environment_state"] = sim.env_state().astype(np.float32)
             if images:
                 frame["observation.images.top"] = sim.render()["top"]
+            if nan is not None and (ep, t) == (n_episodes - 1, nan[1]):
+                frame[nan[0]] = np.full_like(frame[nan[0]], np.nan)
             ds.add_frame(frame)
             sim.step(action)
         ds.save_episode()
@@ -310,6 +314,13 @@ def bad_sources(tmp_path_factory):
         (None, {"mode": "kinematic", "action_only_fraction": 0.5}, "--action_only_fraction=0.5 mixes"),
         (None, {"execution_fraction": -0.5}, "--execution_fraction=-0.5 must be in"),
         (None, {"execution_fraction": 0.5, "perceived_env_state": True}, "--perceived_env_state=true"),
+        (None, {"magnitude_max": float("nan")}, "--magnitude_max=nan must be a finite number"),
+        (None, {"magnitude_max": float("inf")}, "--magnitude_max=inf must be a finite number"),
+        (None, {"magnitude_min": float("nan")}, "--magnitude_min=nan must be a finite number"),
+        (None, {"rotation_magnitude_max": float("inf")}, "--rotation_magnitude_max=inf must be a finite number"),
+        (None, {"rotation_magnitude_min": float("nan")}, "--rotation_magnitude_min=nan must be a finite number"),
+        (None, {"good_fraction": float("nan")}, r"--good_fraction=nan must be in \[0, 1\]"),
+        (None, {"execution_fraction": float("inf")}, r"--execution_fraction=inf must be in \[0, 1\]"),
     ],
 )
 def test_bad_input_names_the_flag(demo, bad_sources, tmp_path, source, kw, match):
@@ -327,6 +338,57 @@ def test_refuses_existing_root_and_failed_run_leaves_nothing(demo, tmp_path):
     with pytest.raises(ValueError, match="cannot reach"):
         perturb(cfg_for(demo, tmp_path / "failed", mode="kinematic", magnitude_min=1.5, magnitude_max=1.5, good_fraction=0))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["taken"]
+
+
+@pytest.mark.parametrize("where", ["same", "containing", "inside"])
+def test_overwrite_refuses_a_root_that_is_contains_or_is_inside_the_source(demo, tmp_path, where):
+    source = tmp_path / "data" / "demos"
+    shutil.copytree(demo, source)
+    before = sorted((p.relative_to(source), p.stat().st_size) for p in source.rglob("*"))
+    # the same folder spelled differently, its parent, one of its own folders
+    root = {"same": source / ".." / "demos", "containing": tmp_path / "data", "inside": source / "meta"}[where]
+    with pytest.raises(ValueError, match=r"--root=.* is, contains or is inside --source.root=.*demos"):
+        perturb(cfg_for(source, root, mode="kinematic", overwrite=True))
+    assert sorted((p.relative_to(source), p.stat().st_size) for p in source.rglob("*")) == before
+    assert LeRobotDataset("test/demo", root=source).num_episodes == 1
+
+
+@pytest.fixture(scope="module")
+def corrupt_sources(demo, tmp_path_factory):
+    """Sources with one NaN: in a column (episode 1 of 2, or the only episode), or in a recorded object pose."""
+    base = tmp_path_factory.mktemp("corrupt")
+    sources = {
+        "action": make_demo(base / "action", n_episodes=2, nan=("action", 123)),
+        "observation.state": make_demo(base / "state", nan=("observation.state", 7)),
+        "observation.environment_state": make_demo(base / "env", nan=("observation.environment_state", 7)),
+        "object_pose": shutil.copytree(demo, base / "pose"),
+    }
+    record = records(demo)[0]
+    record["object_pose"][1] = float("nan")
+    (sources["object_pose"] / "meta" / "orpa_episodes.jsonl").write_text(json.dumps(record) + "\n")
+    return sources
+
+
+@pytest.mark.parametrize("mode", ["kinematic", "resim"])
+@pytest.mark.parametrize(
+    ("column", "match"),
+    [
+        ("action", r"source episode 1 frame 123 has a non-finite 'action' \(\[nan, "),
+        ("observation.state", r"source episode 0 frame 7 has a non-finite 'observation.state'"),
+        ("observation.environment_state", r"source episode 0 frame 7 has a non-finite 'observation.environment_state'"),
+    ],
+)
+def test_a_source_with_non_finite_values_is_refused_naming_episode_frame_and_column(corrupt_sources, tmp_path, mode,
+                                                                                     column, match):
+    with pytest.raises(ValueError, match=match):
+        perturb(cfg_for(corrupt_sources[column], tmp_path / "out", mode=mode))
+    assert not (tmp_path / "out").exists()
+
+
+def test_resim_refuses_a_non_finite_recorded_object_pose(corrupt_sources, tmp_path):
+    with pytest.raises(ValueError, match=r"source episode 0 has a non-finite initial object pose \[.*nan"):
+        perturb(cfg_for(corrupt_sources["object_pose"], tmp_path / "out", mode="resim"))
+    assert not (tmp_path / "out").exists()
 
 
 def test_push_to_hub_offline_keeps_local_dataset(demo, tmp_path, monkeypatch):

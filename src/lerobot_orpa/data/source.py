@@ -80,6 +80,15 @@ class DemoSource:
         self.records = read_records(self.dataset.root)
         hf = self.dataset.hf_dataset.with_format("numpy")
         self._columns = {k: np.asarray(hf[k]) for k in (ACTION, STATE, ENV_STATE) if k in features}
+        for key, column in self._columns.items():
+            finite = np.isfinite(column).reshape(len(column), -1).all(axis=1)
+            if not finite.all():
+                i = int(np.argmin(finite))
+                episode, frame = int(hf[i]["episode_index"]), int(hf[i]["frame_index"])
+                raise SourceError(
+                    f"source episode {episode} frame {frame} has a non-finite {key!r} ({column[i].tolist()}) in "
+                    f"--source.repo_id={repo_id}; it would reach the corrective dataset; fix or drop that episode"
+                )
         self.episodes_meta = self.dataset.meta.episodes
         self.task = self._infer_task(task)
         if mode == "resim":
@@ -89,6 +98,12 @@ class DemoSource:
                         f"--mode=resim needs each episode's initial object pose, but source episode {i} has "
                         f"no {EPISODE_RECORD} record with 'object_pose' and no {ENV_STATE!r}; record the demos "
                         "with lerobot-orpa-sim-record or use --mode=kinematic"
+                    )
+                if not np.isfinite(pose := self.episode(i).object_pose).all():
+                    raise SourceError(
+                        f"source episode {i} has a non-finite initial object pose {pose.tolist()} (its "
+                        f"{EPISODE_RECORD} 'object_pose', else frame 0's {ENV_STATE}); --mode=resim cannot "
+                        "re-simulate it; fix that record or drop the episode"
                     )
 
     @property

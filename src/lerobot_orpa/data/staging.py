@@ -2,12 +2,18 @@
 
 A dataset is written inside a hidden temp folder beside its root and moved into place only when the
 writer finishes without error: a failed or killed run never leaves a dataset at root that loads as if
-whole (at most a hidden `.<name>.*.tmp` folder, which nothing loads).
+whole (at most a hidden `.<name>.*.tmp` folder, which nothing loads and the next run on that root removes).
+A run holds an exclusive lock on `.<name>.lock` beside the root from start to end, so a second run on the
+same root fails at once; the kernel releases the lock when the process dies, so a killed run leaves no
+stale claim (only the empty file, which the next run takes over and removes).
 """
 
 from __future__ import annotations
 
 import contextlib
+import fcntl
+import os
+import re
 import shutil
 import tempfile
 from pathlib import Path
@@ -15,23 +21,109 @@ from pathlib import Path
 from lerobot.datasets import LeRobotDataset
 
 
+def _identity(path: Path) -> tuple[int, int] | None:
+    """What path is now (device, inode), None when absent."""
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return None
+    return st.st_dev, st.st_ino
+
+
+@contextlib.contextmanager
+def _pinned(path: Path):
+    """The identity of what path is now (None when absent), held open for the block so that its inode number
+    cannot go to a folder made in its place later."""
+    try:
+        fd = os.open(path, getattr(os, "O_PATH", os.O_RDONLY) | os.O_NOFOLLOW)
+    except FileNotFoundError:
+        yield None
+        return
+    try:
+        st = os.fstat(fd)
+        yield st.st_dev, st.st_ino
+    finally:
+        os.close(fd)
+
+
+@contextlib.contextmanager
+def _claim(root: Path):
+    """Hold the root's lock for the block, or fail at once when another run holds it."""
+    lock = root.parent / f".{root.name}.lock"
+    while True:
+        f = open(lock, "a")
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.close()
+            raise RuntimeError(
+                f"--root={root} is being written by another run (it holds {lock}); wait for it to finish or "
+                "pick another --root"
+            ) from None
+        st = os.fstat(f.fileno())
+        if _identity(lock) == (st.st_dev, st.st_ino):
+            break
+        f.close()  # the file its last holder removed as it finished: claim the one at the path now
+    try:
+        yield
+    finally:
+        lock.unlink(missing_ok=True)  # still held: a run that opened this file before sees it gone and retries
+        f.close()
+
+
+def _remove_stale_temporaries(root: Path) -> None:
+    """The temp folders of earlier runs on this root that were killed; only the lock holder makes them."""
+    own = re.compile(rf"\.{re.escape(root.name)}\.[^.]+\.tmp")  # not those of a root named `<name>.<more>`
+    for path in root.parent.iterdir():
+        if own.fullmatch(path.name) and path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path, ignore_errors=True)
+
+
+def _keep(dataset: Path, root: Path) -> Path:
+    """Move a finished dataset to a new visible folder beside root (replacing the empty folder mkdtemp makes)."""
+    kept = Path(tempfile.mkdtemp(prefix=f"{root.name}.finished-", dir=root.parent))
+    dataset.rename(kept)
+    return kept
+
+
 @contextlib.contextmanager
 def staged_root(root: Path, overwrite: bool):
-    """Yield (dataset dir, scratch dir) beside root; the dataset replaces root when the block succeeds."""
+    """Yield (dataset dir, scratch dir) beside root; the dataset replaces root when the block succeeds.
+
+    Only the root that was there at the start, and only with overwrite, is replaced: a root that appears
+    while the run writes (another program, a run of an older version) is left alone and the run fails,
+    keeping its finished dataset beside it."""
     root = Path(root)
-    if root.exists() and not overwrite:
-        raise FileExistsError(f"--root={root} already exists; pass --overwrite=true to replace it or pick another --root")
     root.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{root.name}.", suffix=".tmp", dir=root.parent))
-    scratch = tmp / "scratch"
-    scratch.mkdir()
-    try:
-        yield tmp / "dataset", scratch
-        if root.exists():
-            root.rename(tmp / "replaced")
-        (tmp / "dataset").rename(root)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+    with _claim(root), _pinned(root) as start:
+        _remove_stale_temporaries(root)
+        if start is not None and not overwrite:
+            raise FileExistsError(
+                f"--root={root} already exists; pass --overwrite=true to replace it or pick another --root"
+            )
+        tmp = Path(tempfile.mkdtemp(prefix=f".{root.name}.", suffix=".tmp", dir=root.parent))
+        scratch = tmp / "scratch"
+        scratch.mkdir()
+        try:
+            yield tmp / "dataset", scratch
+            now = _identity(root)
+            appeared = now not in (None, start)
+            if not appeared:
+                try:
+                    if now is not None:
+                        root.rename(tmp / "replaced")
+                    (tmp / "dataset").rename(root)
+                except OSError:  # a root made (not empty) after the check
+                    appeared = True
+            if appeared:
+                kept = _keep(tmp / "dataset", root)
+                raise FileExistsError(
+                    f"--root={root} appeared while this run was writing it (it is not what was there at the "
+                    f"start); it is left untouched, and this run's finished dataset is kept at {kept}: move one of "
+                    "them aside, or use that folder as the dataset's root"
+                )
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
 
 
 def push(root: Path, repo_id: str) -> None:

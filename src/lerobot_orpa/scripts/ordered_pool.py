@@ -3,11 +3,26 @@
 from __future__ import annotations
 
 import concurrent.futures as cf
+import ctypes
 import multiprocessing
+import os
+import signal
+import sys
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 
 _DONE = object()
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def _die_with_parent(parent: int) -> None:
+    """Worker initializer: a SIGKILLed parent takes its workers along, instead of leaving them blocked on the
+    pool's pipe (and the resource tracker waiting on theirs). The kernel signal comes when the thread that
+    spawned the worker ends; ProcessPoolExecutor spawns in the thread that submits, the one iterating."""
+    if sys.platform == "linux" and ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL):
+        raise OSError(ctypes.get_errno(), "prctl(PR_SET_PDEATHSIG) failed")
+    if os.getppid() != parent:  # the parent died before the signal was armed
+        os._exit(1)
 
 
 def ordered_map(fn: Callable, items: Iterable, num_workers: int, ahead: int = 2) -> Iterator:
@@ -19,7 +34,8 @@ def ordered_map(fn: Callable, items: Iterable, num_workers: int, ahead: int = 2)
     if num_workers == 0:
         yield from map(fn, items)
         return
-    with cf.ProcessPoolExecutor(num_workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+    spawn = multiprocessing.get_context("spawn")
+    with cf.ProcessPoolExecutor(num_workers, spawn, initializer=_die_with_parent, initargs=(os.getpid(),)) as pool:
         items = iter(items)
         pending: deque = deque(pool.submit(fn, item) for _, item in zip(range(ahead * num_workers), items))
         try:

@@ -6,12 +6,14 @@
 See docs/perturb.md for the flags, the frame layout and the time alignment.
 """
 
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from lerobot.configs import parser
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from lerobot.utils.constants import HF_LEROBOT_HOME
 from tqdm import tqdm
 
 from lerobot_orpa.data.corrective import camera_size, features, write_episode, write_records
@@ -79,6 +81,10 @@ def validate(cfg: PerturbConfig) -> None:
         raise ValueError("--root is required: the folder to write the corrective dataset to")
     if cfg.mode not in MODES:
         raise ValueError(f"unknown --mode={cfg.mode!r}; use one of {list(MODES)}")
+    for flag in ("magnitude_min", "magnitude_max", "rotation_magnitude_min", "rotation_magnitude_max"):
+        value = getattr(cfg, flag)
+        if value is not None and not math.isfinite(value):
+            raise ValueError(f"--{flag}={value} must be a finite number (metres, or radians for rotation words)")
     if not cfg.directions:
         raise ValueError(f"--directions is empty; give some of {list(DIRECTIONS)}")
     unknown = [d for d in cfg.directions if d not in DIRECTIONS]
@@ -126,6 +132,13 @@ def validate(cfg: PerturbConfig) -> None:
         raise ValueError("--perceived_env_state=true needs --mode=resim (kinematic mode copies observations)")
     if cfg.render_quality not in RENDER_QUALITIES:
         raise ValueError(f"unknown --render_quality={cfg.render_quality!r}; use one of {list(RENDER_QUALITIES)}")
+    source = Path(cfg.source.root or HF_LEROBOT_HOME / cfg.source.repo_id).resolve()
+    root = Path(cfg.root).resolve()
+    if root == source or root in source.parents or source in root.parents:
+        raise ValueError(
+            f"--root={cfg.root} is, contains or is inside --source.root={source}, the demos this run reads; "
+            "writing there (--overwrite=true) would replace them; pick a --root outside the source"
+        )
     if Path(cfg.root).exists() and not cfg.overwrite:
         raise FileExistsError(f"--root={cfg.root} already exists; pass --overwrite=true to replace it or pick another --root")
 
@@ -178,17 +191,20 @@ def perturb(cfg: PerturbConfig) -> Path:
             for spec in specs
         )
         records = []
-        for spec, execution in tqdm(zip(specs, ordered_map(run, jobs, cfg.num_workers)), total=len(specs), desc="perturb"):
-            episode = source.episode(spec.source_episode)
-            write_episode(dataset, source, episode, spec, execution, cfg.chunk_size, cameras, task,
-                          cfg.perceived_env_state)
-            records.append({
-                **spec.record(), "task": task, "perceived_env_state": cfg.perceived_env_state,
-                "source_repo_id": cfg.source.repo_id, "source_episode_index": episode.index,
-                "source_seed": episode.record.get("seed"),
-                "object_pose": None if episode.object_pose is None else episode.object_pose.tolist(),
-            })
-        dataset.finalize()
+        try:  # finalize even on failure: lerobot's writer would otherwise flush into the staging folder once it is gone
+            for spec, execution in tqdm(zip(specs, ordered_map(run, jobs, cfg.num_workers)), total=len(specs),
+                                        desc="perturb"):
+                episode = source.episode(spec.source_episode)
+                write_episode(dataset, source, episode, spec, execution, cfg.chunk_size, cameras, task,
+                              cfg.perceived_env_state)
+                records.append({
+                    **spec.record(), "task": task, "perceived_env_state": cfg.perceived_env_state,
+                    "source_repo_id": cfg.source.repo_id, "source_episode_index": episode.index,
+                    "source_seed": episode.record.get("seed"),
+                    "object_pose": None if episode.object_pose is None else episode.object_pose.tolist(),
+                })
+        finally:
+            dataset.finalize()
         write_records(staging, records)
     elapsed = time.perf_counter() - start
     print(f"wrote {len(specs)} corrective episodes to {root} in {elapsed:.1f} s ({len(specs) / elapsed:.2f} episodes/s)")

@@ -4,7 +4,7 @@
         --num_episodes=50 --images=true --cameras='[top]' --num_workers=2
 
 Seeds cfg.seed, cfg.seed+1, ... are tried in order until num_episodes replays succeed; each kept episode's
-seed and initial object pose go to meet/orpa_episodes.jsonl (and the pose is the first frame's
+seed and initial object pose go to meta/orpa_episodes.jsonl (and the pose is the first frame's
 observation.environment_state), so it can be re-simulated. See docs/sim.md.
 """
 
