@@ -22,5 +22,6 @@ demo: $(STAMP)
 quick-demo: $(STAMP)
 	$(VENV)/bin/lerobot-orpa-pipeline --quick=true
 
+# Two pytest-xdist workers, one per core, a test file each at a time (a file's fixtures are built once).
 test: $(STAMP)
-	MUJOCO_GL=egl HF_HUB_OFFLINE=1 $(VENV)/bin/python -m pytest -q
+	MUJOCO_GL=egl HF_HUB_OFFLINE=1 $(VENV)/bin/python -m pytest -q -n 2 --dist loadfile

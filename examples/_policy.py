@@ -10,7 +10,7 @@ from lerobot.configs.policies import PreTrainedConfig
 from lerobot.envs.utils import preprocess_observation
 from lerobot.policies.factory import get_policy_class, make_pre_post_processors
 
-import lerobot_orpa  # noqa: F401  (registers act_orpa, act_ik, aloha_orpa)
+import lerobot_policy_act_orpa  # noqa: F401  (registers act_orpa, act_ik, aloha_orpa)
 from lerobot_orpa.benchmark.config import METHODS, BenchmarkConfig
 from lerobot_orpa.benchmark.run import failure_config
 from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv

@@ -24,3 +24,9 @@ def _temp_files_under_basetemp(tmp_path_factory):
         os.environ.pop("TMPDIR")
     else:
         os.environ["TMPDIR"] = old_env
+
+
+def pytest_collection_modifyitems(items):
+    """The slow end-to-end tests first (in file order), so that `make test`'s two pytest-xdist workers take the
+    long files at the start and finish together rather than one waiting on the other's last long test."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)

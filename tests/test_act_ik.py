@@ -14,7 +14,7 @@ from lerobot.configs import PreTrainedConfig
 from lerobot.policies.act.modeling_act import ACTPolicy
 from lerobot.policies.factory import make_pre_post_processors
 
-import lerobot_orpa  # noqa: F401
+import lerobot_policy_act_orpa  # noqa: F401
 from lerobot_orpa.feedback import DIRECTIONS, FEEDBACK_ARM, FEEDBACK_TOKEN, FEEDBACK_VECTOR, TOKEN_ID
 from lerobot_orpa.kinematics import AlohaKinematics
 from lerobot_orpa.policies.act_ik.make_checkpoint import MakeCheckpointConfig, make_checkpoint

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import lerobot_orpa  # noqa: F401  (registers the env)
+import lerobot_policy_act_orpa  # noqa: F401  (registers the env)
 from lerobot_orpa.envs import AlohaOrpaEnv
 from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
 from lerobot_orpa.envs.failure import FailureConfig, draw_episode

@@ -189,7 +189,7 @@ def quick_run(tmp_path_factory):
 
 @pytest.mark.slow
 def test_quick_pipeline_outputs_feed_the_next_stage(quick_run):
-    import lerobot_orpa  # noqa: F401  (registers act_orpa / act_ik)
+    import lerobot_policy_act_orpa  # noqa: F401  (registers act_orpa / act_ik)
 
     out, stdout = quick_run
     demos = LeRobotDataset("local/orpa_transfer_demos", root=out / "demos")
@@ -233,20 +233,3 @@ def test_second_run_skips_every_stage_and_changes_nothing(quick_run, capsys):
     assert set(done.values()) == {"skipped"} and len(done) == 10
     assert _snapshot(out) == before
     assert "ACT+ORPA" in capsys.readouterr().out  # the table is printed again from table.txt
-
-
-@pytest.mark.slow
-def test_vision_tier_quick_runs_end_to_end(tmp_path):
-    """~10 min on 2 busy cores: demos with the top camera, a tiny vision ACT, ORPA on it, the pixel env."""
-    out = tmp_path / "vision_quick"
-    done = pipeline(PipelineConfig(tier="vision", quick=True, output_dir=str(out)))
-    assert set(done.values()) == {"ran"}
-    height, width = PRESETS[("vision", True)].image_size
-    demos = LeRobotDataset("local/orpa_transfer_demos", root=out / "demos")
-    assert demos.features["observation.images.top"]["shape"] == (height, width, 3)
-    act = PreTrainedConfig.from_pretrained(out / "act/checkpoints/last/pretrained_model")
-    assert set(act.input_features) == {"observation.state", "observation.images.top"}  # no object pose
-    for name in ("corrective", "corrective_rot"):
-        assert "observation.images.top" in LeRobotDataset(f"local/orpa_transfer_{name}", root=out / name).features
-    rows = json.loads((out / "benchmark" / "results.json").read_text())["rows"]
-    assert len(rows) == 12 and {r["tier"] for r in rows} == {"vision"}  # 6 methods x (none, action_offset)

@@ -1,5 +1,3 @@
-"""ORPA for LeRobot. Importing this registers the plugin's config types with lerobot's registries."""
-
-from lerobot_orpa import policies  # noqa: F401
-from lerobot_orpa import robots, teleoperators  # noqa: F401
-from lerobot_orpa import envs  # noqa: F401
+"""ORPA for LeRobot. Importing a module of this package registers nothing beyond what it defines itself:
+everything the plugin adds to lerobot's registries is registered by `lerobot_policy_act_orpa`, the module
+lerobot's CLIs import, so a worker that only computes (a perturbed episode, a demo) loads no torch or lerobot."""

@@ -265,7 +265,7 @@ def _fingerprint(cfg: BenchmarkConfig, path: str, digest: str, env_cfg) -> str:
 
 
 def run_benchmark(cfg: BenchmarkConfig) -> Path:
-    import lerobot_orpa  # noqa: F401  (registers act_orpa, act_ik and aloha_orpa)
+    import lerobot_policy_act_orpa  # noqa: F401  (registers act_orpa, act_ik and aloha_orpa)
 
     cfg.validate()
     out = Path(cfg.output_dir or f"outputs/benchmark/{datetime.now():%Y-%m-%d_%H-%M-%S}")

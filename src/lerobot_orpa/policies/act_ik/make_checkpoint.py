@@ -28,7 +28,7 @@ class MakeCheckpointConfig:
 
 
 def make_checkpoint(cfg: MakeCheckpointConfig) -> Path:
-    import lerobot_orpa  # noqa: F401  (registers act_ik)
+    import lerobot_policy_act_orpa  # noqa: F401  (registers act_ik)
     from lerobot_orpa.policies.act_ik.configuration_act_ik import ActIkConfig
     from lerobot_orpa.policies.act_ik.modeling_act_ik import ActIkPolicy
     from lerobot_orpa.policies.act_ik.processor_act_ik import make_act_ik_pre_post_processors
