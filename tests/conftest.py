@@ -26,7 +26,12 @@ def _temp_files_under_basetemp(tmp_path_factory):
         os.environ["TMPDIR"] = old_env
 
 
+# The files that take minutes, longest first. pytest-xdist (`make test`) hands whole files to its two workers in
+# collection order, so these go first and the workers finish together instead of one waiting on the other.
+LONGEST_FIRST = ("test_pipeline_vision.py", "test_pipeline.py", "test_act_orpa_e2e.py", "test_benchmark.py",
+                 "test_staging.py", "test_perturb.py")
+
+
 def pytest_collection_modifyitems(items):
-    """The slow end-to-end tests first (in file order), so that `make test`'s two pytest-xdist workers take the
-    long files at the start and finish together rather than one waiting on the other's last long test."""
-    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: each file's own order is kept

@@ -88,67 +88,89 @@ def damaged(src: Path, dst: Path, file: str, how: str) -> Path:
 # --- configuration errors through the real CLIs ----------------------------------------------------------
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize(
-    ("policy", "flags", "expected"),
-    [
-        ("act_orpa", [], ["policy.base_policy_path is not set", "--policy.base_policy_path=<ACT checkpoint"]),
-        ("act_orpa", ["--policy.base_policy_path={root}/nothing"],
-         ["policy.base_policy_path={root}/nothing is neither a folder here", "point --policy.base_policy_path at"]),
-        ("act_orpa", ["--policy.base_policy_path={act_ik}"],
-         ["policy.base_policy_path={act_ik} is a 'act_ik' checkpoint", "lerobot-train --policy.type=act"]),
-        ("act_orpa", ["--policy.base_policy_path={empty}"],
-         ["policy.base_policy_path={empty} holds no lerobot policy", "point --policy.base_policy_path at"]),
-        ("act_orpa", ["--policy.base_policy_path={base}", "--policy.feedback_mode=typo"],
-         ["policy.feedback_mode='typo'; use one of ['discrete', 'continuous', 'both']"]),
-        ("act_ik", ["--policy.base_policy_path={base}", "--policy.feedback_mode=typo"],
-         ["policy.feedback_mode='typo'; use one of ['discrete', 'continuous']"]),
-    ],
-    ids=["no_base", "missing_base", "act_ik_as_base", "empty_folder", "act_orpa_typo", "act_ik_typo"],
-)
-def test_lerobot_train_prints_the_policys_own_message_and_stops_before_training(made, policy, flags, expected):
+TRAIN_CASES = {
+    "no_base": ("act_orpa", [], ["policy.base_policy_path is not set", "--policy.base_policy_path=<ACT checkpoint"]),
+    "missing_base": ("act_orpa", ["--policy.base_policy_path={root}/nothing"],
+                     ["policy.base_policy_path={root}/nothing is neither a folder here",
+                      "point --policy.base_policy_path at"]),
+    "act_ik_as_base": ("act_orpa", ["--policy.base_policy_path={act_ik}"],
+                       ["policy.base_policy_path={act_ik} is a 'act_ik' checkpoint", "lerobot-train --policy.type=act"]),
+    "empty_folder": ("act_orpa", ["--policy.base_policy_path={empty}"],
+                     ["policy.base_policy_path={empty} holds no lerobot policy", "point --policy.base_policy_path at"]),
+    "act_orpa_typo": ("act_orpa", ["--policy.base_policy_path={base}", "--policy.feedback_mode=typo"],
+                      ["policy.feedback_mode='typo'; use one of ['discrete', 'continuous', 'both']"]),
+    "act_ik_typo": ("act_ik", ["--policy.base_policy_path={base}", "--policy.feedback_mode=typo"],
+                    ["policy.feedback_mode='typo'; use one of ['discrete', 'continuous']"]),
+}
+
+
+def train_args(made: dict, case: str) -> tuple[list[str], list[str], Path]:
+    """lerobot-train's arguments for a case, the texts its error must hold, and the output folder it must not make."""
+    policy, flags, expected = TRAIN_CASES[case]
     names = {k: str(v) for k, v in made.items()}
-    out = made["root"] / f"train_{policy}_{len(flags)}"
-    proc = run_cli(
-        "lerobot-train",
-        f"--policy.type={policy}",
-        *(f.format(**names) for f in flags),
-        "--dataset.repo_id=toy/orpa",
-        f"--dataset.root={made['ds']}",
-        "--policy.push_to_hub=false",
-        "--policy.device=cpu",
-        f"--output_dir={out}",
-        "--steps=1",
-        cwd=made["root"],
-    )
-    assert proc.returncode != 0
+    out = made["root"] / f"train_{case}"
+    args = [f"--policy.type={policy}", *(f.format(**names) for f in flags), "--dataset.repo_id=toy/orpa",
+            f"--dataset.root={made['ds']}", "--policy.push_to_hub=false", "--policy.device=cpu", f"--output_dir={out}",
+            "--steps=1"]
+    return args, [text.format(**names) for text in expected], out
+
+
+def assert_refused_with(stderr: str, expected: list[str], out: Path) -> None:
     for text in expected:
-        assert text.format(**names) in proc.stderr, proc.stderr[-3000:]
-    assert "Couldn't instantiate" not in proc.stderr
+        assert text in stderr, stderr[-3000:]
+    assert "Couldn't instantiate" not in stderr
     assert not out.exists()  # refused while parsing the config, before any training
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("policy", "modes"), [("act_orpa", "['discrete', 'continuous', 'both']"),
-                                               ("act_ik", "['discrete', 'continuous']")])
-def test_lerobot_eval_prints_the_policys_own_message_for_a_bad_flag(made, policy, modes):
+def test_the_lerobot_train_command_prints_the_policys_own_message_and_stops_before_training(made):
+    args, expected, out = train_args(made, "act_orpa_typo")
+    proc = run_cli("lerobot-train", *args, cwd=made["root"])
+    assert proc.returncode == 1
+    assert_refused_with(proc.stderr, expected, out)
+
+
+@pytest.mark.parametrize("case", list(TRAIN_CASES))
+def test_lerobot_train_prints_the_policys_own_message_for_each_bad_setting(made, case, monkeypatch, capsys):
+    """lerobot-train's own entry point and parser, in this process (the command itself is the test above)."""
+    from lerobot.scripts.lerobot_train import main
+
+    args, expected, out = train_args(made, case)
+    monkeypatch.setattr(sys, "argv", ["lerobot-train", *args])
+    monkeypatch.chdir(made["root"])
+    with pytest.raises(SystemExit) as stop:
+        main()
+    assert stop.value.code == 1
+    assert_refused_with(capsys.readouterr().err, expected, out)
+
+
+def eval_args(made: dict, policy: str) -> tuple[list[str], Path]:
     out = made["root"] / f"eval_{policy}"
-    proc = run_cli(
-        "lerobot-eval",
-        f"--policy.path={made[policy]}",
-        "--policy.feedback_mode=typo",
-        "--env.type=aloha",
-        "--env.task=AlohaTransferCube-v0",
-        "--eval.n_episodes=1",
-        "--eval.batch_size=1",
-        "--policy.device=cpu",
-        f"--output_dir={out}",
-        cwd=made["root"],
-    )
-    assert proc.returncode != 0
-    assert f"error: policy.feedback_mode='typo'; use one of {modes}" in proc.stderr, proc.stderr[-3000:]
-    assert "Couldn't instantiate" not in proc.stderr
-    assert not out.exists()
+    return [f"--policy.path={made[policy]}", "--policy.feedback_mode=typo", "--env.type=aloha",
+            "--env.task=AlohaTransferCube-v0", "--eval.n_episodes=1", "--eval.batch_size=1", "--policy.device=cpu",
+            f"--output_dir={out}"], out
+
+
+@pytest.mark.slow
+def test_the_lerobot_eval_command_prints_the_policys_own_message_for_a_bad_flag(made):
+    args, out = eval_args(made, "act_orpa")
+    proc = run_cli("lerobot-eval", *args, cwd=made["root"])
+    assert proc.returncode == 1
+    assert_refused_with(proc.stderr, ["error: policy.feedback_mode='typo'; use one of ['discrete', 'continuous', "
+                                      "'both']"], out)
+
+
+def test_lerobot_eval_prints_act_iks_own_message_for_a_bad_flag(made, monkeypatch, capsys):
+    from lerobot.scripts.lerobot_eval import main
+
+    args, out = eval_args(made, "act_ik")
+    monkeypatch.setattr(sys, "argv", ["lerobot-eval", *args])
+    monkeypatch.chdir(made["root"])
+    with pytest.raises(SystemExit) as stop:
+        main()
+    assert stop.value.code == 1
+    assert_refused_with(capsys.readouterr().err, ["error: policy.feedback_mode='typo'; use one of ['discrete', "
+                                                  "'continuous']"], out)
 
 
 # --- damaged checkpoints ----------------------------------------------------------------------------------

@@ -143,28 +143,27 @@ def sim_record(cfg: SimRecordConfig) -> Path:
             image_writer_threads=4 if cfg.images else 0,
         )
         try:  # finalize even on failure, so lerobot's writer is closed before the staging folder goes
-            bar = tqdm(total=cfg.num_episodes, desc=f"{cfg.task} demos", unit="ep")
-            for ep in ordered_map(partial(simulate, cfg), seeds, cfg.num_workers):
-                if not ep["success"]:
-                    failed.append(ep["seed"])
-                    continue
-                for frame, action in zip(ep["frames"], ep["actions"], strict=True):
-                    row = {
-                        "observation.state": frame["state"].astype(np.float32),
-                        "action": action.astype(np.float32),
-                        "observation.environment_state": frame["env"].astype(np.float32),
-                        "task": TASK_TEXT[cfg.task],
-                    }
-                    for cam, img in frame["images"].items():
-                        row[f"observation.images.{cam}"] = img
-                    dataset.add_frame(row)
-                dataset.save_episode()
-                kept.append({"episode_index": len(kept), "seed": ep["seed"], "task": cfg.task,
-                             "object_pose": ep["object_pose"].tolist()})
-                bar.update()
-                if len(kept) == cfg.num_episodes:
-                    break
-            bar.close()
+            with tqdm(total=cfg.num_episodes, desc=f"{cfg.task} demos", unit="ep") as bar:
+                for ep in ordered_map(partial(simulate, cfg), seeds, cfg.num_workers):
+                    if not ep["success"]:
+                        failed.append(ep["seed"])
+                        continue
+                    for frame, action in zip(ep["frames"], ep["actions"], strict=True):
+                        row = {
+                            "observation.state": frame["state"].astype(np.float32),
+                            "action": action.astype(np.float32),
+                            "observation.environment_state": frame["env"].astype(np.float32),
+                            "task": TASK_TEXT[cfg.task],
+                        }
+                        for cam, img in frame["images"].items():
+                            row[f"observation.images.{cam}"] = img
+                        dataset.add_frame(row)
+                    dataset.save_episode()
+                    kept.append({"episode_index": len(kept), "seed": ep["seed"], "task": cfg.task,
+                                 "object_pose": ep["object_pose"].tolist()})
+                    bar.update()
+                    if len(kept) == cfg.num_episodes:
+                        break
         finally:
             dataset.finalize()
         if len(kept) < cfg.num_episodes:
