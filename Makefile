@@ -22,6 +22,7 @@ demo: $(STAMP)
 quick-demo: $(STAMP)
 	$(VENV)/bin/lerobot-orpa-pipeline --quick=true
 
-# Two pytest-xdist workers, one per core, a test file each at a time (a file's fixtures are built once).
+# Two pytest-xdist workers, one per core, a test file each at a time (a file's fixtures are built once), in
+# collection order (tests/conftest.py puts the longest files first).
 test: $(STAMP)
-	MUJOCO_GL=egl HF_HUB_OFFLINE=1 $(VENV)/bin/python -m pytest -q -n 2 --dist loadfile
+	MUJOCO_GL=egl HF_HUB_OFFLINE=1 $(VENV)/bin/python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder

@@ -11,6 +11,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("WANDB_MODE", "disabled")
 sys.path.insert(0, str(Path(__file__).parent))
 
+import lerobot_policy_act_orpa  # noqa: E402, F401  (the plugin registers its types, as lerobot's CLIs import it)
+
 
 @pytest.fixture(scope="session", autouse=True)
 def _temp_files_under_basetemp(tmp_path_factory):

@@ -55,7 +55,8 @@ def checkpoints(tmp_path_factory):
     return base, root / "orpa"
 
 
-def rollout_args(orpa: Path, root: Path) -> list[str]:
+def rollout_args(orpa: Path, root: Path, seconds: int = 2) -> list[str]:
+    """One episode of `seconds` wall-clock seconds: lerobot's episodic loop runs by time, not by steps."""
     return [
         f"--policy.path={orpa}",
         "--robot.type=aloha_sim",
@@ -66,7 +67,7 @@ def rollout_args(orpa: Path, root: Path) -> list[str]:
         f"--dataset.root={root}",
         "--dataset.fps=50",
         "--dataset.num_episodes=1",
-        "--dataset.episode_time_s=2",
+        f"--dataset.episode_time_s={seconds}",
         "--dataset.video=false",
         "--dataset.push_to_hub=false",
         "--dataset.single_task=transfer",
@@ -141,7 +142,7 @@ class BrokenDevice(ScriptedFeedbackDevice):
 
 def test_a_device_failure_mid_run_falls_back_to_plain_act_and_is_logged(checkpoints, tmp_path, monkeypatch, caplog):
     base, orpa = checkpoints
-    argv = rollout_args(orpa, tmp_path / "ds")
+    argv = rollout_args(orpa, tmp_path / "ds", seconds=8)  # > 20 steps also on a loaded machine (~6 steps/s seen)
     monkeypatch.setattr(sys, "argv", ["lerobot-orpa-rollout", *argv])
     cfg = draccus.parse(OrpaRolloutConfig, args=filter_path_args(["policy"], argv))
     device = BrokenDevice(events=parse_events('{"step": 5, "token": "too_left"}', "test", MagnitudeSteps()))
