@@ -285,9 +285,10 @@ class ActOrpaPolicy(PreTrainedPolicy):
             self._step = 0
         feedback = read_feedback(batch, self._chunk.shape[0], self._chunk.device)
         if not feedback.same_as(self._feedback):
-            self._final = self._corrected(feedback, self._chunk, self._context)[:, : self.config.n_action_steps]
+            final = self._corrected(feedback, self._chunk, self._context)[:, : self.config.n_action_steps]
+            self._final = check_finite_action(self, final, batch)  # once per chunk, not once per step
             self._feedback = feedback
-        action = check_finite_action(self, self._final[:, self._step], batch)
+        action = self._final[:, self._step]
         self._step += 1
         return action
 
