@@ -40,7 +40,7 @@ def main() -> None:
     if args.root:
         train_cfg.dataset.root, train_cfg.dataset.repo_id = args.root, args.repo_id or train_cfg.dataset.repo_id
     dataset = make_dataset(train_cfg)
-    policy = ActOrpaPolicy.from_pretrained(args.policy).eval()
+    policy = ActOrpaPolicy.from_pretrained(args.policy, dataset_meta=dataset.meta).eval()  # its chunks' source
     policy.config.loss_weighting = "none"  # the plain loss, comparable with base_loss
     pre, _ = make_pre_post_processors(policy.config, pretrained_path=args.policy)
     frames = torch.randint(0, len(dataset), (args.frames,), generator=torch.Generator().manual_seed(args.seed))

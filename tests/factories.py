@@ -98,7 +98,7 @@ def make_tiny_act(
     return path
 
 
-def dataset_features(chunk_size: int | None = None, env_dim: int = ENV_DIM, image_shape=None) -> dict:
+def dataset_features(perturbed: bool = False, env_dim: int = ENV_DIM, image_shape=None) -> dict:
     features = {
         "observation.state": {"dtype": "float32", "shape": (STATE_DIM,), "names": None},
         "action": {"dtype": "float32", "shape": (STATE_DIM,), "names": None},
@@ -112,8 +112,8 @@ def dataset_features(chunk_size: int | None = None, env_dim: int = ENV_DIM, imag
             "shape": (image_shape[1], image_shape[2], image_shape[0]),
             "names": ["height", "width", "channel"],
         }
-    if chunk_size:
-        features[PERTURBED_ACTION] = {"dtype": "float32", "shape": (chunk_size, STATE_DIM), "names": None}
+    if perturbed:
+        features[PERTURBED_ACTION] = {"dtype": "float32", "shape": (STATE_DIM,), "names": None}
     return features
 
 

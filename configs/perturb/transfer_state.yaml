@@ -4,7 +4,7 @@
 # (execution_fraction 1): the chunk is the demo's, as a good base commands it, and the target is the command
 # that undoes the shift. Half of the perturbed episodes are action-only: the demo's own observations (the arm
 # once corrected) with the same target. Sizes are the benchmark's fault range (2-3 cm): a word carries no
-# size, so the residual learns the typical one. The perturbed chunk is 50 steps, the base ACT's chunk.
+# size, so the residual learns the typical one.
 # lerobot-orpa-perturb --config_path=configs/perturb/transfer_state.yaml --source.repo_id=<id> --source.root=<demos>
 #   --repo_id=<id> --root=<out>
 directions: [too_left, too_right, too_far, too_close, too_high, too_low]
@@ -19,4 +19,3 @@ num_workers: 2
 mode: resim
 action_only_fraction: 0.5
 execution_fraction: 1.0
-chunk_size: 50

@@ -17,6 +17,6 @@ batch_size: 32
 steps: 1800
 save_freq: 1800
 log_freq: 100
-num_workers: 2
+num_workers: 1
 wandb:
   enable: false

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from lerobot_orpa.envs.failure import CONDITIONS, FAILURE_ARMS, OBJECT_SHIFT_DIRECTIONS
 from lerobot_orpa.envs.operator import OperatorConfig
 from lerobot_orpa.feedback import DIRECTIONS, ROTATIONS, TRANSLATIONS
+from lerobot_orpa.shard import ShardConfig
 from lerobot_orpa.sim.tasks import TASKS
 
 
@@ -71,6 +72,9 @@ class BenchmarkConfig:
     quick: a CI preset (QUICK) for the fields left at their defaults: 2 episodes per cell, 100-step
         episodes, batch 2, no videos, 2 magnitude bins.
     use_async_envs: lerobot's AsyncVectorEnv (one process per sub-env) instead of SyncVectorEnv.
+    shard: this machine's part of every cell: a contiguous run of whole batches of batch_size episodes, which
+        hold the seeds and sub-env slots they hold unsharded; lerobot-orpa-merge joins the shards' folders
+        (docs/sharding.md).
     """
 
     tasks: list[TaskCheckpoints] = field(default_factory=list)
@@ -98,6 +102,7 @@ class BenchmarkConfig:
     num_threads: int = 1  # torch CPU threads for inference
     output_dir: str | None = None
     quick: bool = False
+    shard: ShardConfig = field(default_factory=ShardConfig)
 
     def __post_init__(self):
         if self.quick:  # only fields left at their defaults take the preset's value
@@ -105,6 +110,14 @@ class BenchmarkConfig:
             for name, value in QUICK.items():
                 if getattr(self, name) == getattr(defaults, name):
                     setattr(self, name, value)
+
+    def episodes(self) -> range:
+        """The episodes (0..n_episodes-1 of every cell) this shard evaluates: its slice of the cell's batches."""
+        batches = -(-self.n_episodes // self.batch_size)
+        part = self.shard.range(
+            batches, f"batches of a cell (--n_episodes={self.n_episodes} in batches of --batch_size={self.batch_size})"
+        )
+        return range(part.start * self.batch_size, min(part.stop * self.batch_size, self.n_episodes))
 
     def validate(self) -> None:
         """Raise ValueError naming the flag for input that cannot work, before anything runs."""
@@ -155,3 +168,4 @@ class BenchmarkConfig:
             raise ValueError(f"--tier={self.tier!r}; use one of {list(TIERS)}")
         if self.arm not in FAILURE_ARMS:
             raise ValueError(f"--arm={self.arm!r}; use one of {list(FAILURE_ARMS)}")
+        self.episodes()

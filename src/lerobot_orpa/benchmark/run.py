@@ -3,7 +3,8 @@
 Per (task, method): the checkpoint is loaded once with lerobot's make_policy / make_pre_post_processors
 (pretrained_path); per condition an `aloha_orpa` vector env comes from lerobot's make_env. All cells use the
 same seeds, and the operator's reference plans are cached per (task, object pose, arm) in memory and under
-<output_dir>/reference_cache, so each is planned once for the whole table.
+<output_dir>/reference_cache, so each is planned once for the whole table. A shard (--shard.*) evaluates its
+slice of every cell's episodes; benchmark/merge.py joins the shards' folders.
 """
 
 from __future__ import annotations
@@ -70,6 +71,10 @@ def _write_text(path: Path, text: str) -> None:
 
 def _write_json(path: Path, data) -> None:
     _write_text(path, json.dumps(data, indent=2))
+
+
+def command_line() -> str:
+    return shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]])
 
 
 def directions_for(cfg: BenchmarkConfig, method: Method, condition: str) -> list[str]:
@@ -164,12 +169,16 @@ def _image_hw(policy_cfg) -> tuple[int, int] | None:
     return tuple(feature.shape[1:]) if feature is not None else None
 
 
-def evaluate_cell(cfg, task, condition, key, policy, pre, post, env_cfg, videos_dir: Path) -> tuple[dict, float]:
-    """n_episodes on seeds cfg.seed.. through lerobot-eval's eval_policy_all: its per-episode metrics, seconds."""
+def evaluate_cell(cfg, task, condition, key, policy, pre, post, env_cfg, videos_dir: Path,
+                  episodes: range) -> tuple[dict, float]:
+    """The cell's episodes (seeds cfg.seed + episodes) through lerobot-eval's eval_policy_all: its per-episode
+    metrics, seconds. The vector env is the unsharded run's size, so a shard's batches are the unsharded
+    run's batches (episodes starts on a batch), seed for seed and sub-env for sub-env."""
     from lerobot.envs import make_env, make_env_pre_post_processors
     from lerobot.scripts.lerobot_eval import eval_policy_all
     from lerobot.utils.random_utils import set_seed
 
+    rendered = max(0, min(episodes.stop, cfg.max_episodes_rendered) - episodes.start)  # the cell's first ones
     set_seed(cfg.seed)
     envs = make_env(env_cfg, n_envs=min(cfg.batch_size, cfg.n_episodes), use_async_envs=cfg.use_async_envs)
     env_pre, env_post = make_env_pre_post_processors(env_cfg=env_cfg, policy_cfg=policy.config)
@@ -182,20 +191,26 @@ def evaluate_cell(cfg, task, condition, key, policy, pre, post, env_cfg, videos_
             env_postprocessor=env_post,
             preprocessor=pre,
             postprocessor=post,
-            n_episodes=cfg.n_episodes,
-            max_episodes_rendered=cfg.max_episodes_rendered,
-            videos_dir=videos_dir if cfg.max_episodes_rendered else None,
-            start_seed=cfg.seed,
+            n_episodes=len(episodes),
+            max_episodes_rendered=rendered,
+            videos_dir=videos_dir if rendered else None,
+            start_seed=cfg.seed + episodes.start,
         )
     metrics = info["per_task"][0]["metrics"]
-    if len(metrics["successes"]) != cfg.n_episodes:
+    if len(metrics["successes"]) != len(episodes):
         raise RuntimeError(f"eval_policy_all returned {len(metrics['successes'])} episodes for {task}/{condition}/{key}")
     return metrics, time.perf_counter() - start
 
 
-def _cell_row(task, method: Method, condition, cfg, successes) -> dict:
+def outcome(successes: list[bool], first_seed: int) -> dict:
+    """The counted part of a row: n, successes, rate, Wilson interval, seeds [first, last]."""
     n, k = len(successes), int(sum(successes))
     lo, hi = wilson_interval(k, n)
+    return {"n_episodes": n, "n_success": k, "success_rate": k / n, "ci95": [lo, hi],
+            "seeds": [first_seed, first_seed + n - 1]}
+
+
+def _cell_row(task, method: Method, condition, cfg, successes, first_seed: int) -> dict:
     if condition == "none":
         magnitude = [0.0, 0.0]
     else:
@@ -208,11 +223,7 @@ def _cell_row(task, method: Method, condition, cfg, successes) -> dict:
         "condition": condition,
         "magnitude": magnitude,
         "tier": cfg.tier,
-        "n_episodes": n,
-        "n_success": k,
-        "success_rate": k / n,
-        "ci95": [lo, hi],
-        "seeds": [cfg.seed, cfg.seed + n - 1],
+        **outcome(successes, first_seed),
     }
     if method.rotation and condition != "none":
         row["rotation_magnitude"] = [cfg.rotation_magnitude_min, cfg.rotation_magnitude_max]
@@ -257,10 +268,15 @@ def _checkpoint_digest(path: str) -> str:
     return hashlib.sha1(json.dumps(files, sort_keys=True).encode()).hexdigest()
 
 
-def _fingerprint(cfg: BenchmarkConfig, path: str, digest: str, env_cfg) -> str:
-    """What a cell's result depends on: rerunning with any of it changed evaluates the cell again."""
+def _fingerprint(cfg: BenchmarkConfig, path: str, digest: str, env_cfg, episodes: range | None = None) -> str:
+    """What a cell's result depends on: rerunning with any of it changed evaluates the cell again. Not where the
+    plans are cached (the output folder), so a merge of shards can name the unsharded cell; a shard's part of
+    a cell (episodes) is another result."""
+    env = {k: v for k, v in asdict(env_cfg).items() if k not in ("features", "reference_cache_dir")}
     spec = {"checkpoint": str(Path(path).resolve()), "weights": digest, "n_episodes": cfg.n_episodes, "seed": cfg.seed,
-            "batch_size": cfg.batch_size, "env": {k: v for k, v in asdict(env_cfg).items() if k != "features"}}
+            "batch_size": cfg.batch_size, "env": env}
+    if episodes is not None:
+        spec["episodes"] = [episodes.start, episodes.stop]
     return hashlib.sha1(json.dumps(spec, sort_keys=True, default=str).encode()).hexdigest()
 
 
@@ -286,7 +302,8 @@ def run_benchmark(cfg: BenchmarkConfig) -> Path:
                 skipped.append((t.task, key, "no checkpoint given"))
     for _, key, method, path in plan:  # every checkpoint is readable before the first cell costs time
         read_method_config(path, key, method)
-    rows, episodes, timing = [], [], []
+    part = cfg.episodes()
+    rows, episodes, timing, cell_ids = [], [], [], []
     cells_log = out / "cells.jsonl"
     done = _done_cells(cells_log)
     progress = tqdm(total=len(plan) * len(conditions), desc="benchmark cells", unit="cell")
@@ -297,7 +314,9 @@ def run_benchmark(cfg: BenchmarkConfig) -> Path:
         for condition in conditions:
             progress.set_postfix_str(f"{task} {key} {condition}")
             env_cfg = env_config(cfg, task, condition, method, _image_hw(policy_cfg), out / "reference_cache")
-            fingerprint = _fingerprint(cfg, path, digest, env_cfg)
+            cell_id = _fingerprint(cfg, path, digest, env_cfg)
+            fingerprint = _fingerprint(cfg, path, digest, env_cfg, part) if cfg.shard.sharded else cell_id
+            cell_ids.append(cell_id)
             if fingerprint in done:  # resumed: this cell finished in an earlier run into this folder
                 cell = done[fingerprint]
                 rows.append(cell["row"])
@@ -306,17 +325,18 @@ def run_benchmark(cfg: BenchmarkConfig) -> Path:
                 progress.update()
                 continue
             videos = out / "videos" / task / condition / key
-            metrics, seconds = evaluate_cell(cfg, task, condition, key, policy, pre, post, env_cfg, videos)
+            metrics, seconds = evaluate_cell(cfg, task, condition, key, policy, pre, post, env_cfg, videos, part)
             successes = [bool(s) for s in metrics["successes"]]
-            row = _cell_row(task, method, condition, cfg, successes)
+            first_seed = cfg.seed + part.start
+            row = _cell_row(task, method, condition, cfg, successes, first_seed)
             cell_timing = {"task": task, "method": key, "condition": condition, "seconds": seconds,
-                           "seconds_per_episode": seconds / cfg.n_episodes}
+                           "seconds_per_episode": seconds / len(part)}
             cell_episodes = []
             for i, success in enumerate(successes):
-                ep = draw_episode(env_cfg.failure, task, cfg.seed + i)
+                ep = draw_episode(env_cfg.failure, task, first_seed + i)
                 cell_episodes.append({
                     "task": task, "method": key, "label": method_label(row), "condition": condition,
-                    "seed": cfg.seed + i, "success": success, "sum_reward": metrics["sum_rewards"][i],
+                    "seed": first_seed + i, "success": success, "sum_reward": metrics["sum_rewards"][i],
                     "max_reward": metrics["max_rewards"][i], "direction": ep.direction,
                     "unit": "m" if ep.direction in TRANSLATIONS else "rad",
                     "magnitude": ep.magnitude if condition != "none" else 0.0, "arm": ep.arm,
@@ -344,7 +364,9 @@ def run_benchmark(cfg: BenchmarkConfig) -> Path:
         "total_seconds": sum(t["seconds"] for t in timing),
         "by_magnitude": binned,
     })
-    command = shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]])
-    _write_json(out / "results.json", {"rows": rows, "command": command, "versions": _versions()})
+    results = {"rows": rows, "command": command_line(), "versions": _versions()}
+    if cfg.shard.sharded:  # what a merge needs: where this part lies, and each cell's unsharded fingerprint
+        results["shard"] = {**asdict(cfg.shard), "episodes": [part.start, part.stop], "cells": cell_ids}
+    _write_json(out / "results.json", results)
     print(f"results: {out / 'results.json'}  plot: {out / 'success_vs_magnitude.png'}")
     return out

@@ -1,7 +1,9 @@
 """Writing a corrective LeRobotDataset: its features and its frames.
 
-A frame pairs the (perturbed) observation at t with the reference action at t, the perturbed action chunk
-starting at t, and the episode's feedback label. Every frame of a perturbed episode carries its feedback,
+A frame pairs the (perturbed) observation at t with the reference action at t, the perturbed action at t,
+and the episode's feedback label. Both actions are one (14,) row a frame: a trainer builds their chunks with
+lerobot's delta-timestamp window over the episode (act_orpa reads `observation.perturbed_action` so), which
+keeps a sample as cheap to load as a demo's and the columns plain enough for lerobot's aggregate_datasets. Every frame of a perturbed episode carries its feedback,
 also before the perturbation starts: the label says what went wrong in this episode, and the residual
 target (reference - perturbed) is zero there anyway. `good` episodes have perturbed == reference.
 """
@@ -9,12 +11,15 @@ target (reference - perturbed) is zero there anyway. `good` episodes have pertur
 from __future__ import annotations
 
 import json
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+from datasets.features.features import require_storage_embed
+from lerobot.datasets import dataset_writer
 
 from lerobot_orpa.data.execution import Execution
-from lerobot_orpa.data.perturbation import EpisodeSpec, action_chunks, perceived
+from lerobot_orpa.data.perturbation import EpisodeSpec, perceived
 from lerobot_orpa.data.source import (
     ACTION,
     ENV_STATE,
@@ -27,7 +32,7 @@ from lerobot_orpa.data.source import (
 from lerobot_orpa.feedback import DATASET_FEATURES, PERTURBED_ACTION
 
 
-def features(source: DemoSource, chunk_size: int, cameras: list[str], env_dim: int | None) -> dict:
+def features(source: DemoSource, cameras: list[str], env_dim: int | None) -> dict:
     src = source.dataset.features
     out = {key: _plain(src[key]) for key in (STATE, ACTION)}
     if env_dim is not None:
@@ -37,7 +42,7 @@ def features(source: DemoSource, chunk_size: int, cameras: list[str], env_dim: i
     for key in cameras:
         out[key] = _plain(src[key])
     out.update(DATASET_FEATURES)
-    out[PERTURBED_ACTION] = {"dtype": "float32", "shape": (chunk_size, 14), "names": None}
+    out[PERTURBED_ACTION] = {"dtype": "float32", "shape": (14,), "names": None}
     return out
 
 
@@ -54,32 +59,57 @@ def camera_size(source: DemoSource, key: str) -> tuple[int, int]:
 
 
 def write_episode(dataset, source: DemoSource, episode: SourceEpisode, spec: EpisodeSpec, execution: Execution,
-                  chunk_size: int, cameras: list[str], task: str | None, perceived_env_state: bool) -> None:
-    chunks = action_chunks(execution.perturbed.astype(np.float32), chunk_size)
-    target = episode.action if execution.target is None else execution.target
-    label = spec.feedback().as_frame()
+                  cameras: list[str], task: str | None, perceived_env_state: bool) -> None:
+    """One corrective episode through lerobot's writer: frame by frame (add_frame) where cameras need their
+    images staged, else the whole episode at once (save_episode's episode_data, lerobot's own buffer layout),
+    which spares 400 per-frame calls."""
+    n = len(episode.action)
     resim = execution.state is not None
-    state = execution.state if resim else episode.state
     env = execution.env_state if resim else episode.env_state
     if resim and perceived_env_state and not spec.good:
-        env = perceived(env, task, spec).astype(np.float32)
-    images = {IMAGE_PREFIX + cam: np.load(path, mmap_mode="r") for cam, path in execution.image_files.items()}
-    for t in range(len(episode.action)):
-        frame = {
-            STATE: np.asarray(state[t], np.float32),
-            ACTION: target[t].astype(np.float32),
-            PERTURBED_ACTION: chunks[t],
-            **label,
-            "task": episode.task,
-        }
-        if ENV_STATE in dataset.features:
-            frame[ENV_STATE] = np.asarray(env[t], np.float32)
+        env = perceived(env, task, spec)
+    columns = {
+        STATE: np.asarray(execution.state if resim else episode.state, np.float32),
+        ACTION: np.asarray(episode.action if execution.target is None else execution.target, np.float32),
+        PERTURBED_ACTION: np.asarray(execution.perturbed, np.float32),
+        **{key: np.repeat(value[None], n, axis=0) for key, value in spec.feedback().as_frame().items()},
+    }
+    if ENV_STATE in dataset.features:
+        columns[ENV_STATE] = np.asarray(env, np.float32)
+    with _embed_only_media():
         if cameras:
-            frame.update({key: np.asarray(images[key][t]) for key in cameras} if resim else source.images(episode, t))
-        dataset.add_frame(frame)
-    dataset.save_episode()
+            images = {IMAGE_PREFIX + cam: np.load(path, mmap_mode="r") for cam, path in execution.image_files.items()}
+            for t in range(n):
+                frame = {key: value[t] for key, value in columns.items()}
+                frame.update({k: np.asarray(images[k][t]) for k in cameras} if resim else source.images(episode, t))
+                dataset.add_frame({**frame, "task": episode.task})
+            dataset.save_episode()
+        else:
+            dataset.save_episode(episode_data={
+                **columns, "size": n, "task": [episode.task] * n, "episode_index": dataset.meta.total_episodes,
+                "frame_index": np.arange(n), "timestamp": np.arange(n) / dataset.fps, "index": [], "task_index": [],
+            })
     for path in execution.image_files.values():
         Path(path).unlink()
+
+
+@contextmanager
+def _embed_only_media():
+    """lerobot's save_episode embeds image bytes with a per-frame datasets.map (about 3 ms a frame, most of
+    a state-tier episode's writing) even when no column holds images, where that map returns its input
+    unchanged; within this block it runs only for datasets with a column to embed."""
+    embed = dataset_writer.embed_images
+
+    def embed_media(ep_dataset):
+        if any(require_storage_embed(f) for f in ep_dataset.features.values()):
+            return embed(ep_dataset)
+        return ep_dataset
+
+    dataset_writer.embed_images = embed_media
+    try:
+        yield
+    finally:
+        dataset_writer.embed_images = embed
 
 
 def write_records(root: Path, records: list[dict]) -> None:

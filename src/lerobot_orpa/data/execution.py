@@ -80,11 +80,12 @@ def run(job: Job) -> Execution:
         ) from e
 
 
-def _kinematic(job: Job) -> np.ndarray:
+def _kinematic(job: Job, frame_by_frame: bool = False) -> np.ndarray:
     spec = job.spec
     if spec.good:
         return job.reference.copy()
-    return _kinematics().offset_trajectory(job.reference, spec.arm, spec.offset, start=spec.start_step)
+    return _kinematics().offset_trajectory(job.reference, spec.arm, spec.offset, start=spec.start_step,
+                                           frame_by_frame=frame_by_frame)
 
 
 def _resim(job: Job) -> Execution:
@@ -95,7 +96,7 @@ def _resim(job: Job) -> Execution:
         perturbation = EEPerturbation(spec.arm, spec.offset, start_step=spec.start_step)
         actions = scripted_trajectory(job.task, job.object_pose, perturbation)
     else:
-        actions = _kinematic(job)
+        actions = _kinematic(job, frame_by_frame=True)  # MuJoCo runs them: shift_joints' own bits
     if len(actions) != len(job.reference):
         raise ValueError(
             f"source episode {spec.source_episode} has {len(job.reference)} frames but the re-planned demo has "

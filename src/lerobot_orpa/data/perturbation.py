@@ -4,7 +4,7 @@ All randomness is drawn up front in the main process from --seed (sample_specs),
 on the number of workers or their scheduling; workers only run the deterministic computations here.
 
 Time alignment: frame t of a corrective episode pairs the perturbed execution at step t (its observation
-in resim mode, the perturbed action chunk starting at t) with the reference demo's action at the same t.
+in resim mode, the perturbed action at t) with the reference demo's action at the same t.
 EEPerturbation keeps every phase's timing, so step t of both executions is the same moment of the task.
 """
 
@@ -134,13 +134,6 @@ def sample_specs(
             )
         )
     return specs
-
-
-def action_chunks(actions: np.ndarray, chunk_size: int) -> np.ndarray:
-    """(T, chunk_size, D): the chunk starting at each t, padded by repeating the last action."""
-    t_len = len(actions)
-    idx = np.minimum(np.arange(t_len)[:, None] + np.arange(chunk_size)[None, :], t_len - 1)
-    return actions[idx]
 
 
 def perceived(env_state: np.ndarray, task: str, spec: EpisodeSpec) -> np.ndarray:

@@ -22,6 +22,7 @@ STATE = "observation.state"
 ENV_STATE = "observation.environment_state"
 IMAGE_PREFIX = "observation.images."
 EPISODE_RECORD = Path("meta") / "orpa_episodes.jsonl"
+RUN_RECORD = Path("meta") / "orpa_sim_record.json"  # lerobot-orpa-sim-record's config and seeds
 ACTION_DIM = 14
 
 
@@ -79,7 +80,9 @@ class DemoSource:
         self.camera_keys = [k for k in features if k.startswith(IMAGE_PREFIX)]
         self.records = read_records(self.dataset.root)
         hf = self.dataset.hf_dataset.with_format("numpy")
-        self._columns = {k: np.asarray(hf[k]) for k in (ACTION, STATE, ENV_STATE) if k in features}
+        keys = [k for k in (ACTION, STATE, ENV_STATE) if k in features]
+        table = self.dataset.hf_dataset.with_format("numpy", columns=keys)[:]  # one slice: not row by row
+        self._columns = {k: np.asarray(table[k]) for k in keys}
         for key, column in self._columns.items():
             finite = np.isfinite(column).reshape(len(column), -1).all(axis=1)
             if not finite.all():

@@ -7,11 +7,15 @@ the finger pads); IK moves one arm's six joints and leaves the other arm and bot
 
 from __future__ import annotations
 
+from ctypes import c_int
+
+import daqp
 import mink
 import mujoco
 import numpy as np
 from gym_aloha.constants import ASSETS_DIR
 
+from lerobot_orpa.kinematics.batch import ArmChain
 from lerobot_orpa.kinematics.errors import KinematicsError
 from lerobot_orpa.kinematics.layout import ARM_JOINTS, ARMS, check_arm, check_vector
 
@@ -23,6 +27,8 @@ FULL_ORIENTATION, SOFT_ORIENTATION = 0.5, 0.05  # orientation weights relative t
 SOFT_ROT_TOLERANCE = 0.05  # rad
 ACCEPT_POS = 1e-3  # m: the most a solution may miss by once the iterations run out
 DAMPING = 1e-6  # Levenberg-Marquardt; more makes convergence crawl near the wrist singularity
+LM_DAMPING = 1e-3  # the grip-point task's own, scaled by its squared error
+LIMIT_GAIN = 0.95  # mink.ConfigurationLimit's default: a step covers at most this share of the room to a limit
 MJCF = ASSETS_DIR / "bimanual_viperx_transfer_cube.xml"
 
 
@@ -51,15 +57,21 @@ class AlohaKinematics:
         self.rot_tolerance = rot_tolerance
         self.max_iters = max_iters
         self._config = mink.Configuration(self.model)
-        self._limits = [mink.ConfigurationLimit(self.model)]
         # (arm, orientation weight) -> task: 0 solves the position only; SOFT_ORIENTATION is the fallback
         # when the exact pose is out of the joint limits.
         self._tasks = {
-            (arm, w): mink.FrameTask(f"{arm}_grip", "site", position_cost=1.0, orientation_cost=w, lm_damping=1e-3)
+            (arm, w): mink.FrameTask(f"{arm}_grip", "site", position_cost=1.0, orientation_cost=w,
+                                     lm_damping=LM_DAMPING)
             for arm in ARMS
             for w in (FULL_ORIENTATION, SOFT_ORIENTATION, 0.0)
         }
         self._site = {arm: self.model.site(f"{arm}_grip").id for arm in ARMS}
+        self._chains = {arm: ArmChain(self.model, f"{arm}_grip") for arm in ARMS}
+        # mink.ConfigurationLimit's inequalities, G dq <= h: an upper and a lower bound a joint (all limited)
+        if not self.model.jnt_limited.all() or self.model.nq != self.model.nv:
+            raise KinematicsError(f"{MJCF.name}: the arm model needs limited hinge joints only")
+        self._qp_g = np.vstack([np.eye(self.model.nv), -np.eye(self.model.nv)])
+        self._qp_lower, self._qp_sense = np.full(2 * self.model.nv, -1e30), np.zeros(2 * self.model.nv, dtype=c_int)
         self.lower = self.model.jnt_range[:, 0].copy()
         self.upper = self.model.jnt_range[:, 1].copy()
 
@@ -126,27 +138,46 @@ class AlohaKinematics:
         return out
 
     def _solve(self, q: np.ndarray, arm: str, target: mink.SE3, weight: float, rot_tolerance: float) -> np.ndarray:
+        """Damped Gauss-Newton on one grip-point task under the joint limits. A step is mink.solve_ik(config,
+        [task], dt=1, solver="daqp", damping=DAMPING, limits=[mink.ConfigurationLimit(model, gain=LIMIT_GAIN)])
+        without its layers (qpsolvers' Problem and dispatch, a limit check that only logs): the same arrays
+        into the same daqp call, so the same bits in half the time."""
         task = self._tasks[arm, weight]
         task.set_target(target)
-        config = self._config
-        config.update(q)
+        model, data, site = self.model, self._config.data, self._site[arm]
+        goal = target.translation()
+        nv = model.nv
+        data.qpos[:] = q
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
         pos_err = rot_err = last = np.inf
         for _ in range(self.max_iters):
-            pos, quat = self._pose(arm)
-            pos_err = float(np.linalg.norm(pos - target.translation()))
-            rot_err = float(np.linalg.norm((target.rotation().inverse() @ mink.SO3(quat)).log())) if weight else 0.0
+            pos_err = float(np.linalg.norm(data.site_xpos[site] - goal))
+            rot_err = 0.0
+            if weight:
+                rot_err = float(np.linalg.norm((target.rotation().inverse() @ mink.SO3(self._pose(arm)[1])).log()))
             if pos_err < self.pos_tolerance and rot_err < rot_tolerance:
-                return config.q.copy()
+                return data.qpos.copy()
             err = pos_err + 0.1 * rot_err
             if last - err < 1e-7:  # stalled (e.g. against a joint limit)
                 break
             last = err
-            v = mink.solve_ik(config, [task], dt=1.0, solver="daqp", damping=DAMPING, limits=self._limits)
+            weighted_jacobian, weighted_error, mu = task.compute_qp_residual(self._config)
+            hessian = weighted_jacobian.T @ weighted_jacobian
+            linear = -(weighted_error @ weighted_jacobian)
+            hessian.flat[:: nv + 1] += DAMPING + mu
+            bounds = np.concatenate([LIMIT_GAIN * (self.upper - data.qpos), LIMIT_GAIN * (data.qpos - self.lower)])
+            v, _, exitflag, _ = daqp.solve(hessian, linear, self._qp_g, bounds, self._qp_lower, self._qp_sense,
+                                           primal_start=None)
+            if exitflag <= 0:
+                raise mink.NoSolutionFound("daqp")
             # Cap the Gauss-Newton step: far targets otherwise make it jump across the workspace and stall at a
             # limit. A shortened step of a feasible step stays within the (box) joint limits.
-            config.integrate_inplace(v * min(1.0, MAX_STEP / max(np.abs(v).max(), 1e-12)), 1.0)
+            mujoco.mj_integratePos(model, data.qpos, v * min(1.0, MAX_STEP / max(np.abs(v).max(), 1e-12)), 1.0)
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_comPos(model, data)
         if pos_err < ACCEPT_POS and rot_err < rot_tolerance:
-            return config.q.copy()  # crawling near the wrist singularity, but within the 1 mm contract
+            return data.qpos.copy()  # crawling near the wrist singularity, but within the 1 mm contract
         raise KinematicsError(
             f"{arm} grip point cannot reach position {np.round(target.translation(), 4).tolist()} "
             f"(ends {pos_err * 1000:.1f} mm and {rot_err:.3f} rad away within the joint limits); "
@@ -176,6 +207,52 @@ class AlohaKinematics:
             return self.offset_joints(qpos14, arm, offset)
         return self.ik(qpos14, arm, self.fk(qpos14, arm)[0] + offset[:3])
 
+    def shift_many(self, actions, arm: str, offset6) -> tuple[np.ndarray, np.ndarray]:
+        """shift_joints of every row of (N, 14) `actions` by a translation, solved all at once: (solved (N, 14),
+        ok (N,)). The same steps as one solve a row (kinematics.batch): 15 ms for a 400-frame demo, against
+        110 ms for shift_joints a frame.
+        ok is False where the batch does not stand for shift_joints and the caller calls it: a row that is
+        not finite, whose step a joint limit would cut (mink's QP, not done here), or that ends out of reach
+        (shift_joints raises the error)."""
+        offset = self._offset(offset6)
+        if np.any(offset[3:]):
+            raise KinematicsError(f"shift_many takes translations; offset {offset.tolist()} turns the gripper")
+        check_arm(arm)
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.ndim != 2 or actions.shape[1] != 14:
+            raise KinematicsError(f"actions have shape {actions.shape}; give (N, 14) gym-aloha actions")
+        chain, joints = self._chains[arm], self._model_slice(arm)
+        start = np.concatenate([actions[:, ARM_JOINTS["left"]], actions[:, ARM_JOINTS["right"]]], axis=1)
+        ok = np.zeros(len(actions), dtype=bool)
+        active = np.flatnonzero(np.isfinite(start).all(axis=1))
+        target = np.zeros((len(actions), 3))
+        target[active] = chain.frames(start[active])[0] + offset[:3]
+        q = np.clip(start, self.lower, self.upper)
+        last, pos_err = np.full(len(actions), np.inf), np.full(len(actions), np.inf)
+        lower, upper = self.lower[joints], self.upper[joints]
+        for _ in range(self.max_iters):  # AlohaKinematics._solve, a row per active frame
+            if not len(active):
+                break
+            pos, step = chain.position_step(q[active], target[active], DAMPING, LM_DAMPING)
+            err = pos_err[active] = np.linalg.norm(pos - target[active], axis=1)
+            done = err < self.pos_tolerance
+            stalled = ~done & (last[active] - err < 1e-7)
+            ok[active[done]] = True
+            ok[active[stalled]] = err[stalled] < ACCEPT_POS
+            go = ~done & ~stalled
+            last[active[go]] = err[go]
+            active, step = active[go], step[go]
+            bounded = ((step > LIMIT_GAIN * (upper - q[active, joints])).any(axis=1)
+                       | (-step > LIMIT_GAIN * (q[active, joints] - lower)).any(axis=1))
+            active, step = active[~bounded], step[~bounded]
+            scale = np.minimum(1.0, MAX_STEP / np.maximum(np.abs(step).max(axis=1), 1e-12))
+            q[active, joints] += step * scale[:, None]
+        else:
+            ok[active] = pos_err[active] < ACCEPT_POS
+        solved = actions.copy()
+        solved[:, ARM_JOINTS[arm]] = q[:, joints]
+        return solved, ok
+
     @staticmethod
     def _offset(offset6) -> np.ndarray:
         offset = np.asarray(offset6, dtype=np.float64)
@@ -185,7 +262,7 @@ class AlohaKinematics:
             )
         return offset
 
-    def offset_trajectory(self, actions, arm: str, offset6, start: int = 0) -> np.ndarray:
+    def offset_trajectory(self, actions, arm: str, offset6, start: int = 0, frame_by_frame: bool = False) -> np.ndarray:
         """(T, 14) actions with shift_joints applied from frame `start` on.
 
         Each frame is solved from its own reference joints, not from the previous solution: near the wrist
@@ -195,6 +272,11 @@ class AlohaKinematics:
         the previous change (a 0.25 rad turn stalls the solver on single frames of a demo), and where a turn's
         solves flip between the two wrist branches the change crosses over at StreamShift.MAX_RATE_RAD a
         frame. The first shifted frame must be reachable.
+
+        A translation's frames are solved together (shift_many), to ~1e-12 of shift_joints a frame.
+        frame_by_frame=True solves each through shift_joints itself, for its exact bits: commands that
+        MuJoCo executes, where a contact can turn a 1e-12 difference into centimetres (a cube that slips
+        or not at the hand-over), so that the states are those of any other caller of shift_joints.
         """
         from lerobot_orpa.kinematics.shift import StreamShift
 
@@ -203,8 +285,12 @@ class AlohaKinematics:
             raise KinematicsError(f"actions have shape {actions.shape}; give (T, 14) gym-aloha actions")
         out = actions.copy()
         shift = StreamShift(self, arm, offset6, resolve_rad=0.0)
-        for t in range(max(start, 0), len(actions)):
-            out[t] = actions[t] + shift.delta(actions[t])
+        frames = range(max(start, 0), len(actions))
+        solved = ok = None
+        if len(frames) and not frame_by_frame and not np.any(self._offset(offset6)[3:]):
+            solved, ok = self.shift_many(actions[frames.start:], arm, offset6)
+        for i, t in enumerate(frames):
+            out[t] = actions[t] + shift.delta(actions[t], solved[i] if ok is not None and ok[i] else None)
             if shift.first_error is not None:
                 raise shift.first_error  # there is no earlier change to keep
         return out

@@ -76,14 +76,17 @@ class StreamShift:
             command = action - copy.copy(self).delta(command)  # delta() rebinds its arrays: the copy's are its own
         return command
 
-    def delta(self, action) -> np.ndarray:
-        """(14,) joint change for this action (zeros for the other arm and both grippers)."""
+    def delta(self, action, solved=None) -> np.ndarray:
+        """(14,) joint change for this action (zeros for the other arm and both grippers).
+
+        solved: a translation's shift_joints(action) when the caller has it already
+        (AlohaKinematics.shift_many solves many frames together); used only where this stream solves."""
         action = np.asarray(action, dtype=np.float64)
         if self._solved_for is None or np.abs(action[self._joints] - self._solved_for[self._joints]).max() >= self._resolve:
             try:
-                if self._turns and self._solved_for is not None:
+                if solved is None and self._turns and self._solved_for is not None:
                     solved = self.kinematics.offset_joints(action, self.arm, self.offset, initial=action + self._target)
-                else:
+                elif solved is None:
                     solved = self.kinematics.shift_joints(action, self.arm, self.offset)
                 self._target = solved - action
                 if self._solved_for is None:

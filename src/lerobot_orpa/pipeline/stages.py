@@ -54,11 +54,6 @@ def _value(v) -> str:
     return str(v)
 
 
-def chunk_size(act_checkpoint: Path) -> int:
-    """The base ACT's chunk length: the corrective dataset's perturbed chunks must have it."""
-    return int(json.loads((act_checkpoint / "config.json").read_text())["chunk_size"])
-
-
 def build(cfg: PipelineConfig) -> list[Stage]:
     """The stages in order, for a config whose sizes are resolved (config.resolve)."""
     out, s, vision = cfg.out, cfg.sizes, cfg.tier == "vision"
@@ -99,7 +94,7 @@ def build(cfg: PipelineConfig) -> list[Stage]:
             *_flags(**{"source.repo_id": demos_id, "source.root": demos_root}, repo_id=repo_id, root=root,
                     task=cfg.task, mode=c.mode, magnitude_min=c.magnitude_min, magnitude_max=c.magnitude_max,
                     arm=c.arm, good_fraction=c.good_fraction, episodes_per_demo=c.episodes_per_demo, seed=c.seed,
-                    num_workers=c.num_workers, chunk_size=chunk_size(act_ckpt), images=vision,
+                    num_workers=c.num_workers, images=vision,
                     **{"directions": c.directions, **overrides}),
             *c.args,
         ]

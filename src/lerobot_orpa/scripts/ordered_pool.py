@@ -8,6 +8,7 @@ import multiprocessing
 import os
 import signal
 import sys
+import types
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 
@@ -25,16 +26,36 @@ def _die_with_parent(parent: int) -> None:
         os._exit(1)
 
 
-def ordered_map(fn: Callable, items: Iterable, num_workers: int, ahead: int = 2) -> Iterator:
+class _SpawnWithoutMain(multiprocessing.context.SpawnProcess):
+    """A spawned process that does not re-run the parent's __main__: multiprocessing imports the script (or
+    `-m` module) in every child so that functions defined there unpickle, and the perturb CLI's imports
+    lerobot and torch (about 10 s a worker on 2 cores) for a worker that needs neither."""
+
+    def start(self) -> None:
+        main = sys.modules["__main__"]
+        sys.modules["__main__"] = types.ModuleType("__main__")  # no __file__ / __spec__: nothing to re-run
+        try:
+            super().start()
+        finally:
+            sys.modules["__main__"] = main
+
+
+class _SpawnContextWithoutMain(multiprocessing.context.SpawnContext):
+    Process = _SpawnWithoutMain
+
+
+def ordered_map(fn: Callable, items: Iterable, num_workers: int, ahead: int = 2,
+                import_main: bool = True) -> Iterator:
     """At most `ahead` per worker in flight (which also bounds what waits in memory or on scratch disk for
     the writer), so a consumer that stops early (enough demos, an error) waits only for those, and no worker
     is killed: a SIGTERMed multiprocessing.Pool can hang in its handler threads (seen here:
     lerobot-orpa-sim-record waiting forever on two exited workers). Spawned workers: no fork of a process
-    holding torch threads or MuJoCo / EGL state."""
+    holding torch threads or MuJoCo / EGL state. import_main=False: fn and the items use nothing defined in
+    the script run as __main__, so the workers start without importing it (_SpawnWithoutMain)."""
     if num_workers == 0:
         yield from map(fn, items)
         return
-    spawn = multiprocessing.get_context("spawn")
+    spawn = multiprocessing.get_context("spawn") if import_main else _SpawnContextWithoutMain()
     with cf.ProcessPoolExecutor(num_workers, spawn, initializer=_die_with_parent, initargs=(os.getpid(),)) as pool:
         items = iter(items)
         pending: deque = deque(pool.submit(fn, item) for _, item in zip(range(ahead * num_workers), items))

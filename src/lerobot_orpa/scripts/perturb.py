@@ -8,7 +8,7 @@ See docs/perturb.md for the flags, the frame layout and the time alignment.
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from lerobot.configs import parser
@@ -23,6 +23,7 @@ from lerobot_orpa.data.perturbation import ARM_CHOICES, MODES, sample_specs, sta
 from lerobot_orpa.data.source import IMAGE_PREFIX, DemoSource
 from lerobot_orpa.feedback import DIRECTIONS, TRANSLATIONS, rotation_range
 from lerobot_orpa.scripts.ordered_pool import ordered_map
+from lerobot_orpa.shard import ShardConfig
 from lerobot_orpa.sim.aloha_sim import RENDER_QUALITIES
 
 
@@ -61,7 +62,6 @@ class PerturbConfig:
     # whose shifted execution is the demo. The rest hold the error in the chunk (a base that plans wrong),
     # with the demo as `action`. Under action_offset the base's chunk is right and only its execution is off.
     execution_fraction: float = 0.0
-    chunk_size: int = 100  # length of observation.perturbed_action
     perceived_env_state: bool = False  # resim: write the displaced target as observation.environment_state
     images: bool = True  # keep the source's cameras (resim re-renders them; kinematic copies them)
     render_quality: str = "fast"  # resim rendering: fast | faithful (match the source's recording)
@@ -69,6 +69,8 @@ class PerturbConfig:
     overwrite: bool = False
     push_to_hub: bool = False
     hub_repo_id: str | None = None  # defaults to repo_id
+    # This machine's contiguous slice of the episodes, all sampled from --seed (docs/sharding.md).
+    shard: ShardConfig = field(default_factory=ShardConfig)
 
 
 def validate(cfg: PerturbConfig) -> None:
@@ -112,8 +114,6 @@ def validate(cfg: PerturbConfig) -> None:
         raise ValueError(f"--episodes_per_demo={cfg.episodes_per_demo} must be >= 1")
     if cfg.num_workers < 0:
         raise ValueError(f"--num_workers={cfg.num_workers} must be >= 0")
-    if cfg.chunk_size < 1:
-        raise ValueError(f"--chunk_size={cfg.chunk_size} must be >= 1")
     if not 0.0 <= cfg.action_only_fraction <= 1.0:
         raise ValueError(f"--action_only_fraction={cfg.action_only_fraction} must be in [0, 1]")
     if cfg.action_only_fraction > 0 and cfg.mode != "resim":
@@ -156,6 +156,9 @@ def perturb(cfg: PerturbConfig) -> Path:
         cfg.arm, cfg.start_phase, first, cfg.good_fraction, cfg.seed, cfg.mode, cfg.action_only_fraction,
         cfg.execution_fraction, cfg.rotation_magnitude_min, cfg.rotation_magnitude_max,
     )
+    # This shard's slice, numbered as its own dataset numbers them (lerobot-orpa-merge adds the offset back).
+    specs = [replace(spec, episode_index=i) for i, spec in enumerate(cfg.shard.take(
+        specs, f"corrective episodes (source episodes x --episodes_per_demo={cfg.episodes_per_demo})"))]
     cameras = source.camera_keys if cfg.images else []
     sizes = {camera_size(source, key) for key in cameras}
     if len(sizes) > 1:
@@ -177,7 +180,7 @@ def perturb(cfg: PerturbConfig) -> Path:
     start = time.perf_counter()
     with staged_root(root, cfg.overwrite) as (staging, scratch):
         dataset = LeRobotDataset.create(
-            cfg.repo_id, source.fps, features(source, cfg.chunk_size, cameras, env_dim), root=staging,
+            cfg.repo_id, source.fps, features(source, cameras, env_dim), root=staging,
             robot_type=source.dataset.meta.robot_type, use_videos=bool(source.dataset.meta.video_keys),
         )
         jobs = (
@@ -192,10 +195,10 @@ def perturb(cfg: PerturbConfig) -> Path:
         )
         records = []
         try:  # finalize even on failure: lerobot's writer would otherwise flush into the staging folder once it is gone
-            for spec, execution in tqdm(zip(specs, ordered_map(run, jobs, cfg.num_workers)), total=len(specs),
-                                        desc="perturb"):
+            executions = ordered_map(run, jobs, cfg.num_workers, import_main=False)
+            for spec, execution in tqdm(zip(specs, executions), total=len(specs), desc="perturb"):
                 episode = source.episode(spec.source_episode)
-                write_episode(dataset, source, episode, spec, execution, cfg.chunk_size, cameras, task,
+                write_episode(dataset, source, episode, spec, execution, cameras, task,
                               cfg.perceived_env_state)
                 records.append({
                     **spec.record(), "task": task, "perceived_env_state": cfg.perceived_env_state,

@@ -5,7 +5,9 @@
 
 Seeds cfg.seed, cfg.seed+1, ... are tried in order until num_episodes replays succeed; each kept episode's
 seed and initial object pose go to meta/orpa_episodes.jsonl (and the pose is the first frame's
-observation.environment_state), so it can be re-simulated. See docs/sim.md.
+observation.environment_state), so it can be re-simulated. With --shard.index/--shard.count a machine
+records its contiguous slice of those episodes, on the seeds the unsharded run gives them; lerobot-orpa-merge
+joins the slices. See docs/sim.md and docs/sharding.md.
 """
 
 import json
@@ -19,14 +21,14 @@ from lerobot.configs import parser
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from tqdm import tqdm
 
+from lerobot_orpa.data.source import EPISODE_RECORD, RUN_RECORD
 from lerobot_orpa.data.staging import push, staged_root
 from lerobot_orpa.scripts.ordered_pool import ordered_map
+from lerobot_orpa.shard import ShardConfig
 from lerobot_orpa.sim.aloha_sim import RENDER_QUALITIES
 from lerobot_orpa.sim.tasks import ENV_STATE_DIM, INSERTION, TASKS, TRANSFER_CUBE
 
 FPS = 50
-EPISODE_RECORD = Path("meta") / "orpa_episodes.jsonl"
-RUN_RECORD = Path("meta") / "orpa_sim_record.json"
 TASK_TEXT = {
     TRANSFER_CUBE: "Pick up the cube with the right arm and hand it over to the left arm.",
     INSERTION: "Pick up the peg and the socket and insert the peg into the socket.",
@@ -57,6 +59,11 @@ class SimRecordConfig:
     num_workers: int = 0  # processes that plan and simulate; 0 = all in the main process
     overwrite: bool = False
     push_to_hub: bool = False
+    shard: ShardConfig = field(default_factory=ShardConfig)  # this machine's slice of the num_episodes
+
+    def episodes(self) -> range:
+        """The positions (0..num_episodes-1) of the episodes this shard records."""
+        return self.shard.range(self.num_episodes, f"episodes (--num_episodes={self.num_episodes})")
 
 
 def validate(cfg: SimRecordConfig) -> None:
@@ -71,6 +78,7 @@ def validate(cfg: SimRecordConfig) -> None:
         raise ValueError(f"--num_episodes={cfg.num_episodes}; give a positive number of episodes")
     if cfg.max_attempts is not None and cfg.max_attempts < cfg.num_episodes:
         raise ValueError(f"--max_attempts={cfg.max_attempts} is below --num_episodes={cfg.num_episodes}")
+    cfg.episodes()
     if cfg.num_workers < 0:
         raise ValueError(f"--num_workers={cfg.num_workers}; give 0 (main process) or more")
     if cfg.render_quality not in RENDER_QUALITIES:
@@ -125,13 +133,44 @@ def simulate(cfg: SimRecordConfig, seed: int) -> dict:
     return {"seed": seed, "object_pose": pose, "actions": actions, "frames": frames, "success": success}
 
 
+def succeeds(task: str, seed: int) -> bool:
+    """Whether seed's scripted replay succeeds, without cameras: what decides which episode a seed becomes."""
+    from lerobot_orpa.sim import sample_object_pose, scripted_trajectory
+    from lerobot_orpa.sim.scripted import replay
+
+    pose = sample_object_pose(task, np.random.default_rng(seed))
+    return replay(task, pose, scripted_trajectory(task, pose))[1]
+
+
+def first_seed_of_shard(cfg: SimRecordConfig, seeds: list[int], episodes_before: int) -> int:
+    """The position in seeds right after the seed of episode episodes_before - 1: the seeds before it are the
+    earlier shards', found by replaying each (planning and physics, no cameras, nothing written), so that this
+    shard's episodes have the seeds the unsharded run gives them."""
+    if episodes_before == 0:
+        return 0
+    found = 0
+    with tqdm(total=episodes_before, desc="seeds of the earlier shards", unit="ep") as bar:
+        for i, ok in enumerate(ordered_map(partial(succeeds, cfg.task), seeds, cfg.num_workers)):
+            found += ok
+            bar.update(int(ok))
+            if found == episodes_before:
+                return i + 1
+    raise RuntimeError(
+        f"only {found} of the {episodes_before} episodes before --shard.index={cfg.shard.index} succeeded in "
+        f"{len(seeds)} seeds (--max_attempts); raise --max_attempts; nothing was written to {cfg.root}"
+    )
+
+
 def sim_record(cfg: SimRecordConfig) -> Path:
     validate(cfg)
     root = Path(cfg.root)
     attempts = cfg.max_attempts or 2 * cfg.num_episodes + 10
     seeds = list(range(cfg.seed, cfg.seed + attempts))
+    episodes = cfg.episodes()
+    want = len(episodes)
     kept, failed = [], []
     start = time.perf_counter()
+    seeds = seeds[first_seed_of_shard(cfg, seeds, episodes.start):]
     with staged_root(root, cfg.overwrite) as (tmp_root, _):
         dataset = LeRobotDataset.create(
             cfg.repo_id,
@@ -143,7 +182,7 @@ def sim_record(cfg: SimRecordConfig) -> Path:
             image_writer_threads=4 if cfg.images else 0,
         )
         try:  # finalize even on failure, so lerobot's writer is closed before the staging folder goes
-            with tqdm(total=cfg.num_episodes, desc=f"{cfg.task} demos", unit="ep") as bar:
+            with tqdm(total=want, desc=f"{cfg.task} demos", unit="ep") as bar:
                 for ep in ordered_map(partial(simulate, cfg), seeds, cfg.num_workers):
                     if not ep["success"]:
                         failed.append(ep["seed"])
@@ -162,18 +201,20 @@ def sim_record(cfg: SimRecordConfig) -> Path:
                     kept.append({"episode_index": len(kept), "seed": ep["seed"], "task": cfg.task,
                                  "object_pose": ep["object_pose"].tolist()})
                     bar.update()
-                    if len(kept) == cfg.num_episodes:
+                    if len(kept) == want:
                         break
         finally:
             dataset.finalize()
-        if len(kept) < cfg.num_episodes:
+        if len(kept) < want:
+            of = f"shard {cfg.shard.index}'s {want}" if cfg.shard.sharded else f"--num_episodes={want}"
             raise RuntimeError(
-                f"only {len(kept)} of --num_episodes={cfg.num_episodes} scripted episodes succeeded in "
-                f"{attempts} seeds (--max_attempts); nothing was written to {root}"
+                f"only {len(kept)} of {of} scripted episodes succeeded in {attempts} seeds (--max_attempts); "
+                f"nothing was written to {root}"
             )
         with open(tmp_root / EPISODE_RECORD, "w") as f:
             f.writelines(json.dumps(rec) + "\n" for rec in kept)
-        run = {"config": asdict(cfg), "seeds_kept": [r["seed"] for r in kept], "seeds_failed": failed}
+        run = {"config": asdict(cfg), "episodes": [episodes.start, episodes.stop],
+               "seeds_kept": [r["seed"] for r in kept], "seeds_failed": failed}
         (tmp_root / RUN_RECORD).write_text(json.dumps(run, indent=2))
     elapsed = time.perf_counter() - start
     print(

@@ -29,8 +29,13 @@ class ActOrpaConfig(FrozenACTConfig):
         `joint`, radians (the grippers' normalized units). A joint the demos barely move (std 0.012 rad) needs
         an output of 260 in normalized units to turn 3 rad, which a turn's correction may take.
     base_chunk_source: where training gets the "bad" chunk the updater corrects: `policy` runs the frozen
-        base on the batch (the paper's Algorithm 2); `dataset` reads the recorded perturbed chunk
-        (`observation.perturbed_action`) and needs no base forward.
+        base on the batch (the paper's Algorithm 2), once per frame of the dataset (frame_cache.py); `dataset`
+        reads the recorded perturbed actions (`observation.perturbed_action`, one a frame, cut into chunks as
+        `action` is) and needs no base forward.
+    chunk_steps_per_token: base-chunk steps the updater reads and corrects as one token (must divide the
+        base's chunk_size). One token a step makes the updater cost as much to train as the base itself
+        (83 ms against 22 ms an update of 32 samples at 5 steps, docs/policy.md); a residual is smooth over
+        0.1 s, and the token's head still gives each step its own value.
     feedback_vector_scale: metres / radians per unit of the encoder's input, so a 2 cm error is O(1).
     feedback_size_noise: (m, rad) standard deviation of Gaussian noise added in training to each given
         component of the vector (translation, rotation), so that the updater learns what a size said with
@@ -57,6 +62,7 @@ class ActOrpaConfig(FrozenACTConfig):
     feedback_vector_scale: list[float] = field(default_factory=lambda: [0.05, 0.05, 0.05, 0.5, 0.5, 0.5])
     feedback_size_noise: list[float] = field(default_factory=lambda: [0.0, 0.0])
 
+    chunk_steps_per_token: int = 5
     updater_dim: int = 128
     updater_layers: int = 2
     n_heads: int = 8
@@ -91,6 +97,11 @@ class ActOrpaConfig(FrozenACTConfig):
                 f"policy.n_heads={self.n_heads} does not divide policy.updater_dim={self.updater_dim}; "
                 "pick a divisor (e.g. 8 for 128)"
             )
+        if self.chunk_steps_per_token < 1 or self.base_chunk_size % self.chunk_steps_per_token:
+            raise PolicyConfigError(
+                f"policy.chunk_steps_per_token={self.chunk_steps_per_token} does not divide the base's chunk_size "
+                f"{self.base_chunk_size}; pick a divisor (e.g. 5 for 50 or 100, 1 for one token a step)"
+            )
         if len(self.residual_clamp) not in (1, 14) or min(self.residual_clamp) <= 0:
             raise PolicyConfigError(
                 f"policy.residual_clamp={self.residual_clamp}; give one positive limit or one per action joint"
@@ -110,5 +121,6 @@ class ActOrpaConfig(FrozenACTConfig):
         return AdamConfig(lr=self.optimizer_lr, weight_decay=self.optimizer_weight_decay)
 
     @property
-    def action_delta_indices(self) -> list[int]:
-        return list(range(self.base_chunk_size))
+    def action_delta_indices(self) -> None:
+        """lerobot loads frame t only; act_orpa cuts the chunks itself (episode_chunks.py), by lerobot's rule."""
+        return None

@@ -8,6 +8,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import torch
 from lerobot.policies.pretrained import PreTrainedPolicy
+from lerobot.processor import TransitionKey, create_transition
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 from torch import Tensor, nn
 
@@ -25,9 +26,13 @@ from lerobot_orpa.feedback import (
 )
 from lerobot_orpa.policies.act_orpa.configuration_act_orpa import ActOrpaConfig
 from lerobot_orpa.policies.act_orpa.encoder import FeedbackEncoder
+from lerobot_orpa.policies.act_orpa.episode_chunks import EpisodeChunks
+from lerobot_orpa.policies.act_orpa.frame_cache import FrameCache, checksum
+from lerobot_orpa.policies.act_orpa.processor_act_orpa import action_normalizer
 from lerobot_orpa.policies.act_orpa.updater import PolicyUpdater
 from lerobot_orpa.policies.frozen_base import (
     CHECKPOINT_FIX,
+    PolicyConfigError,
     action_scale,
     build_act,
     check_checkpoint,
@@ -122,7 +127,10 @@ class ActOrpaPolicy(PreTrainedPolicy):
     config_class = ActOrpaConfig
     name = "act_orpa"
 
-    def __init__(self, config: ActOrpaConfig, weights_from_checkpoint: bool = False, **kwargs):
+    def __init__(self, config: ActOrpaConfig, weights_from_checkpoint: bool = False, dataset_meta=None,
+                 stats_path: str | None = None, **kwargs):
+        """dataset_meta (lerobot-train passes the training dataset's): where training cuts its chunks from.
+        stats_path: the checkpoint whose preprocessor holds the base's stats, when the base folder may be gone."""
         super().__init__(config)
         self.config = config
         if weights_from_checkpoint:
@@ -169,6 +177,7 @@ class ActOrpaPolicy(PreTrainedPolicy):
             n_cameras=len(self.image_keys),
             image_feature_dim=BACKBONE_FEATURE_DIM.get(base_cfg.vision_backbone, 2048),
             chunk_size=base_cfg.chunk_size,
+            steps_per_token=config.chunk_steps_per_token,
             action_dim=action_dim,
             dim=config.updater_dim,
             n_layers=config.updater_layers,
@@ -179,7 +188,34 @@ class ActOrpaPolicy(PreTrainedPolicy):
         self._image_features: list[Tensor] = []
         if self.image_keys:
             self.base.model.backbone.register_forward_hook(self._keep_backbone_features)
+        self._chunks = None if dataset_meta is None else self._episode_chunks(
+            dataset_meta, read_base_stats(stats_path or config.base_policy_path)
+        )
+        self._cache = None if self._chunks is None else FrameCache(len(self._chunks))
         self.reset()
+
+    def _episode_chunks(self, meta, stats) -> EpisodeChunks:
+        """The dataset's actions (and perturbed actions, in `dataset` mode) per frame, normalized as the base's
+        action is, for forward to cut its training chunks from."""
+        keys = [ACTION]
+        if self.config.base_chunk_source == "dataset":
+            feature = meta.features.get(PERTURBED_ACTION)
+            if feature is None:
+                raise PolicyConfigError(
+                    f"policy.base_chunk_source=dataset needs '{PERTURBED_ACTION}' in the dataset {meta.root}; make "
+                    "the dataset with lerobot-orpa-perturb, or use --policy.base_chunk_source=policy"
+                )
+            if len(feature["shape"]) != 1:
+                raise PolicyConfigError(
+                    f"'{PERTURBED_ACTION}' in {meta.root} has shape {tuple(feature['shape'])}: a chunk a frame, as "
+                    "lerobot-orpa-perturb wrote them before it wrote one perturbed action a frame; regenerate the "
+                    "dataset with lerobot-orpa-perturb (the same flags, without --chunk_size)"
+                )
+            keys.append(PERTURBED_ACTION)
+        chunks = EpisodeChunks(meta, keys, self.base.config.chunk_size)
+        normalize = action_normalizer(self.base.config, stats, keys)
+        chunks.columns = normalize(create_transition(observation=chunks.columns))[TransitionKey.OBSERVATION]
+        return chunks
 
     @classmethod
     def from_pretrained(cls, pretrained_name_or_path, **kwargs):
@@ -187,6 +223,8 @@ class ActOrpaPolicy(PreTrainedPolicy):
         first, so a truncated or corrupted one is named."""
         check_checkpoint(pretrained_name_or_path, CHECKPOINT_FIX)
         kwargs.setdefault("strict", True)
+        if kwargs.get("dataset_meta") is not None:
+            kwargs.setdefault("stats_path", str(pretrained_name_or_path))
         return super().from_pretrained(pretrained_name_or_path, weights_from_checkpoint=True, **kwargs)
 
     def _check_features(self, base_cfg) -> None:
@@ -227,19 +265,15 @@ class ActOrpaPolicy(PreTrainedPolicy):
     def _keep_backbone_features(self, module, inputs, output) -> None:
         self._image_features.append(output["feature_map"])
 
-    def _context_of(self, batch: dict[str, Tensor], image_maps: list[Tensor]) -> dict:
-        return {
-            "state": batch.get(OBS_STATE),
-            "env_state": batch.get(OBS_ENV_STATE),
-            "image_features": [m.mean(dim=(2, 3)) for m in image_maps] or None,
-        }
+    def _context_of(self, batch: dict[str, Tensor], pooled: list[Tensor]) -> dict:
+        return {"state": batch.get(OBS_STATE), "env_state": batch.get(OBS_ENV_STATE), "image_features": pooled or None}
 
     def _base_chunk(self, batch: dict[str, Tensor]) -> tuple[Tensor, list[Tensor]]:
-        """The base's normalized chunk, and the backbone features it computed on the way."""
+        """The base's normalized chunk, and each camera's backbone features it computed on the way, pooled."""
         self._image_features = []
         chunk = self.base.predict_action_chunk(batch)
         maps, self._image_features = self._image_features, []
-        return chunk, maps
+        return chunk, [m.mean(dim=(2, 3)) for m in maps]
 
     def _residual(self, feedback: FeedbackBatch, base_chunk: Tensor, context: dict) -> Tensor:
         """The clamped residual, in the base's normalized action units whatever policy.residual_units is."""
@@ -266,9 +300,9 @@ class ActOrpaPolicy(PreTrainedPolicy):
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor]) -> Tensor:
         self._ensure_eval()
-        chunk, maps = self._base_chunk(batch)
+        chunk, pooled = self._base_chunk(batch)
         feedback = read_feedback(batch, chunk.shape[0], chunk.device)
-        return check_finite_action(self, self._corrected(feedback, chunk, self._context_of(batch, maps)), batch)
+        return check_finite_action(self, self._corrected(feedback, chunk, self._context_of(batch, pooled)), batch)
 
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor]) -> Tensor:
@@ -278,9 +312,9 @@ class ActOrpaPolicy(PreTrainedPolicy):
         if self.base.config.temporal_ensemble_coeff is not None:
             return self._ensembled_action(batch)
         if self._chunk is None or self._step >= self.config.n_action_steps:
-            chunk, maps = self._base_chunk(batch)
+            chunk, pooled = self._base_chunk(batch)
             self._chunk = chunk
-            self._context = self._context_of(batch, maps)
+            self._context = self._context_of(batch, pooled)
             self._feedback = None
             self._step = 0
         feedback = read_feedback(batch, self._chunk.shape[0], self._chunk.device)
@@ -296,12 +330,12 @@ class ActOrpaPolicy(PreTrainedPolicy):
         """A base that ensembles its chunks (ACT's temporal_ensemble_coeff) re-plans every step: its own
         ensembled action, plus the first step of the residual predicted on this step's chunk. The residual
         is not ensembled, so a correction acts in full from the step its feedback arrives."""
-        chunk, maps = self._base_chunk(batch)
+        chunk, pooled = self._base_chunk(batch)
         action = self.base.temporal_ensembler.update(chunk)
         self._chunk, self._step = action[:, None], 1
         feedback = read_feedback(batch, chunk.shape[0], chunk.device)
         if feedback.given.any():
-            residual = self._residual(feedback, chunk, self._context_of(batch, maps))[:, 0]
+            residual = self._residual(feedback, chunk, self._context_of(batch, pooled))[:, 0]
             action = torch.where(feedback.given[:, None], action + residual, action)
         return check_finite_action(self, action, batch)
 
@@ -319,34 +353,75 @@ class ActOrpaPolicy(PreTrainedPolicy):
         noise = torch.randn_like(feedback.vector) * std * (feedback.vector != 0)
         return replace(feedback, vector=feedback.vector + noise)
 
+    def _training_chunks(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor, Tensor | None]:
+        """(target chunk, its is_pad, the recorded perturbed chunk in `dataset` mode), normalized.
+
+        Cut from the dataset's columns at the batch's frame indices (lerobot-train gives frame t only), or
+        windows the caller cut already: `action` (B, chunk_size, A) with `action_is_pad`, and
+        `observation.perturbed_action` (B, chunk_size, A) in `dataset` mode.
+        """
+        k = self.base.config.chunk_size
+        dataset_mode = self.config.base_chunk_source == "dataset"
+        if batch[ACTION].dim() == 3:
+            perturbed = batch.get(PERTURBED_ACTION) if dataset_mode else None
+            if dataset_mode and (perturbed is None or perturbed.dim() != 3 or perturbed.shape[1] < k):
+                raise ValueError(
+                    f"policy.base_chunk_source=dataset with a batch of (B, chunk, A) windows needs "
+                    f"'{PERTURBED_ACTION}' as (B, {k}, A) windows too (the base's chunk_size), got "
+                    f"{None if perturbed is None else tuple(perturbed.shape)}; window it as `action` is, or use "
+                    "--policy.base_chunk_source=policy"
+                )
+            return batch[ACTION][:, :k], batch["action_is_pad"][:, :k], None if perturbed is None else perturbed[:, :k]
+        if self._chunks is None or "index" not in batch:
+            raise ValueError(
+                "act_orpa trains on chunks of the dataset's actions: build it with dataset_meta=<the training "
+                "dataset's LeRobotDatasetMetadata> (lerobot-train does) and give batches with their frame `index`, "
+                f"or give `action` as (B, {k}, A) windows with `action_is_pad`"
+            )
+        columns, is_pad = self._chunks.window(batch["index"])
+        device = batch[ACTION].device
+        perturbed = columns[PERTURBED_ACTION].to(device) if dataset_mode else None
+        return columns[ACTION].to(device), is_pad.to(device), perturbed
+
+    @torch.no_grad()
+    def _frozen_outputs(self, batch: dict[str, Tensor], chunk: bool) -> tuple[Tensor | None, list[Tensor]]:
+        """The base's chunk (when `chunk`) and the pooled camera features, once per frame (frame_cache.py)."""
+        if not chunk and not self.image_keys:
+            return None, []
+
+        def compute() -> dict[str, Tensor]:
+            if chunk:
+                base_chunk, pooled = self._base_chunk(batch)
+            else:
+                base_chunk = None
+                pooled = [self.base.model.backbone(batch[key])["feature_map"].mean(dim=(2, 3)) for key in self.image_keys]
+            out = {"pooled": torch.stack(pooled, 1)} if pooled else {}
+            return {**out, "chunk": base_chunk} if chunk else out
+
+        if self._cache is None or "index" not in batch:
+            values = compute()
+        else:
+            keys = list(self.base.config.input_features) if chunk else self.image_keys
+            index, sums = batch["index"].reshape(-1), checksum(batch, keys)
+            if self._cache.hits(index, sums).all():
+                values = {k: v.to(batch[ACTION].device) for k, v in self._cache.get(index).items()}
+            else:
+                values = compute()
+                self._cache.put(index, sums, values)
+        pooled = list(values["pooled"].unbind(1)) if "pooled" in values else []
+        return values.get("chunk"), pooled
+
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
         """policy.loss (MSE or L1) of base chunk + residual against the reference chunk, in joint units, over
         valid steps of samples with feedback."""
-        if self.config.base_chunk_source == "dataset":
-            if PERTURBED_ACTION not in batch:
-                raise ValueError(
-                    f"policy.base_chunk_source=dataset needs '{PERTURBED_ACTION}' in the dataset; make the "
-                    "dataset with lerobot-orpa-perturb, or use --policy.base_chunk_source=policy"
-                )
-            base_chunk = batch[PERTURBED_ACTION]
-            k = self.base.config.chunk_size
-            if base_chunk.shape[1] < k:
-                raise ValueError(
-                    f"'{PERTURBED_ACTION}' holds chunks of {base_chunk.shape[1]} steps but the base's chunk_size "
-                    f"is {k}; re-run lerobot-orpa-perturb with --chunk_size={k}"
-                )
-            base_chunk = base_chunk[:, :k]
-            maps = []
-            if self.image_keys:
-                with torch.no_grad():
-                    maps = [self.base.model.backbone(batch[key])["feature_map"] for key in self.image_keys]
-        else:
-            with torch.no_grad():
-                base_chunk, maps = self._base_chunk(batch)
-        target = batch[ACTION]
+        target, is_pad, perturbed = self._training_chunks(batch)
+        dataset_mode = self.config.base_chunk_source == "dataset"
+        base_chunk, pooled = self._frozen_outputs(batch, chunk=not dataset_mode)
+        if dataset_mode:
+            base_chunk = perturbed
         feedback = self._said_with_noise(read_feedback(batch, target.shape[0], target.device))
-        residual = self._residual(feedback, base_chunk, self._context_of(batch, maps))
-        valid = ~batch["action_is_pad"] & feedback.given[:, None]
+        residual = self._residual(feedback, base_chunk, self._context_of(batch, pooled))
+        valid = ~is_pad & feedback.given[:, None]
         n_valid = valid.sum().clamp_min(1)
 
         def joint_error(chunk: Tensor) -> Tensor:

@@ -64,21 +64,18 @@ class FeedbackBatchStep(ObservationProcessorStep):
         return features
 
 
-def _perturbed_chunk_normalizer(base_cfg, stats) -> NormalizerProcessorStep:
-    """The recorded perturbed chunk, normalized exactly as the base's action.
+def action_normalizer(base_cfg, stats, keys: list[str]) -> NormalizerProcessorStep:
+    """Observation keys holding actions (the perturbed action, the training chunks), normalized exactly as the
+    base's action.
 
-    lerobot's normalizer leaves ACTION-typed keys of the observation alone, so the chunk is declared as a
-    state-typed feature whose mode is the action's.
+    lerobot's normalizer leaves ACTION-typed keys of the observation alone, so the keys are declared as
+    state-typed features whose mode and stats are the action's.
     """
     action_mode = base_cfg.normalization_mapping[FeatureType.ACTION.value]
     return NormalizerProcessorStep(
-        features={
-            PERTURBED_ACTION: PolicyFeature(
-                type=FeatureType.STATE, shape=(base_cfg.chunk_size, *base_cfg.action_feature.shape)
-            )
-        },
+        features={key: PolicyFeature(type=FeatureType.STATE, shape=base_cfg.action_feature.shape) for key in keys},
         norm_map={FeatureType.STATE.value: action_mode},
-        stats={PERTURBED_ACTION: stats[ACTION]},
+        stats={key: stats[ACTION] for key in keys},
     )
 
 
@@ -106,7 +103,7 @@ def make_act_orpa_pre_post_processors(
         ),
     ]
     if config.base_chunk_source == "dataset":
-        input_steps.append(_perturbed_chunk_normalizer(base_cfg, stats))
+        input_steps.append(action_normalizer(base_cfg, stats, [PERTURBED_ACTION]))
     return make_policy_processor_pipelines(
         input_steps=input_steps,
         output_steps=[
