@@ -9,6 +9,9 @@ import pytest
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("WANDB_MODE", "disabled")
+# One torch thread per process, here and in every CLI a test starts (they inherit it): `make test` runs two
+# workers on two cores, and two processes of two threads each ran lerobot-train 3x slower than of one each.
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 sys.path.insert(0, str(Path(__file__).parent))
 
 import lerobot_policy_act_orpa  # noqa: E402, F401  (the plugin registers its types, as lerobot's CLIs import it)
@@ -28,10 +31,12 @@ def _temp_files_under_basetemp(tmp_path_factory):
         os.environ["TMPDIR"] = old_env
 
 
-# The files that take minutes, longest first. pytest-xdist (`make test`) hands whole files to its two workers in
-# collection order, so these go first and the workers finish together instead of one waiting on the other.
-LONGEST_FIRST = ("test_pipeline_vision.py", "test_pipeline.py", "test_act_orpa_e2e.py", "test_benchmark.py",
-                 "test_staging.py", "test_perturb.py")
+# The files that take longest under `make test` (measured there), longest first: the two minutes-long pipeline runs,
+# then from about 2.5 min down to 10 s. pytest-xdist hands whole files to its two workers in collection order, so
+# these go first and the short rest evens out the end: the workers finish together instead of one waiting.
+LONGEST_FIRST = ("test_pipeline_vision.py", "test_pipeline.py", "test_perturb.py", "test_act_orpa_e2e.py",
+                 "test_benchmark.py", "test_shards.py", "test_env.py", "test_staging.py", "test_policy_errors.py",
+                 "test_sim.py", "test_rollout.py", "test_sim_record.py", "test_record.py", "test_robot.py")
 
 
 def pytest_collection_modifyitems(items):

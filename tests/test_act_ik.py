@@ -229,16 +229,16 @@ def test_make_checkpoint_writes_act_ik_and_refuses_to_overwrite(checkpoints, tmp
     assert not (tmp_path / "x").exists() and [p.name for p in tmp_path.iterdir()] == ["taken"]
 
 
-def test_the_documented_make_checkpoint_command_writes_a_loadable_checkpoint(checkpoints, tmp_path):
-    import subprocess
+def test_the_documented_make_checkpoint_command_writes_a_loadable_checkpoint(checkpoints, tmp_path, monkeypatch, capsys):
+    """The command's entry point and parser in this process (the pipeline's act_ik stages run the command)."""
     import sys
 
+    from lerobot_orpa.policies.act_ik.make_checkpoint import main
+
     out = tmp_path / "ik"
-    proc = subprocess.run(
-        [sys.executable, "-m", "lerobot_orpa.policies.act_ik.make_checkpoint", f"--base={checkpoints['base']}",
-         f"--out={out}", "--feedback_mode=continuous"],
-        capture_output=True, text=True, timeout=300,
-    )
-    assert proc.returncode == 0, proc.stderr[-3000:]
+    monkeypatch.setattr(sys, "argv", ["make_checkpoint", f"--base={checkpoints['base']}", f"--out={out}",
+                                      "--feedback_mode=continuous"])
+    main()
+    assert f"act_ik checkpoint written to {out}" in capsys.readouterr().out
     config = PreTrainedConfig.from_pretrained(out)
     assert config.type == "act_ik" and config.feedback_mode == "continuous"

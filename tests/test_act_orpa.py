@@ -223,7 +223,7 @@ def test_the_updater_speaks_the_configured_units(base, units):
     policy = ActOrpaPolicy(cfg)
     bias = torch.linspace(-0.9, 0.9, STATE_DIM)
     with torch.no_grad():
-        policy.updater.head.bias.copy_(bias)
+        policy.updater.head.bias.copy_(bias.repeat(cfg.chunk_steps_per_token))  # each step of a token
     assert not torch.allclose(policy.action_scale, torch.ones(STATE_DIM))
     pre, post = make_act_orpa_pre_post_processors(cfg)
     obs = observations(1)[0]
@@ -354,6 +354,12 @@ def test_unknown_words_and_bad_vectors_are_refused_at_the_source():
 def test_config_rejects_an_impossible_head_count(base):
     with pytest.raises(PolicyConfigError, match="n_heads=6 does not divide policy.updater_dim=128"):
         ActOrpaConfig(base_policy_path=str(base), n_heads=6, device="cpu")
+
+
+@pytest.mark.parametrize("steps", [3, 0])
+def test_config_rejects_chunk_tokens_that_do_not_divide_the_bases_chunk(base, steps):
+    with pytest.raises(PolicyConfigError, match=f"chunk_steps_per_token={steps} does not divide the base's chunk_size 10"):
+        ActOrpaConfig(base_policy_path=str(base), chunk_steps_per_token=steps, device="cpu")
 
 
 def test_vision_tier_reuses_the_base_backbone(tmp_path):

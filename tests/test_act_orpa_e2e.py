@@ -87,9 +87,10 @@ def assert_base_weights_identical(ckpt: Path, base: Path) -> None:
 
 @pytest.mark.parametrize("mode", ["policy", "dataset"])
 def test_training_learns_each_tokens_offset_and_keeps_the_base_intact(tmp_path, mode):
-    """Each episode holds one observation o_e, so the base's chunk B_e is constant over it; the reference is
-    B_e[0] + offset(word). `policy` mode runs the base to get B_e, `dataset` mode reads it from
-    observation.perturbed_action. Either way the residual must turn B_e into B_e[0] + offset(word)."""
+    """Each episode holds one observation o_e for CHUNK frames, so the base's chunk B_e is constant over it; the
+    reference is B_e[0] + offset(word) at every frame. `policy` mode runs the base to get B_e, `dataset` mode cuts
+    it from observation.perturbed_action, which holds B_e[t] at frame t (the window of frame 0 is B_e). Either
+    way the residual must turn B_e into B_e[0] + offset(word)."""
     base = make_tiny_act(tmp_path / "act", chunk_size=CHUNK)
     act = ACTPolicy.from_pretrained(base)
     act_pre, act_post = make_pre_post_processors(act.config, pretrained_path=str(base))
@@ -103,13 +104,13 @@ def test_training_learns_each_tokens_offset_and_keeps_the_base_intact(tmp_path, 
         scenes.append((obs_np, torch.stack([act_post(b[:, i]) for i in range(CHUNK)], 1)[0].numpy()))
     episodes = [
         [
-            {**obs_np, "action": chunk[0] + offsets[w], PERTURBED_ACTION: chunk, **feedback_frame(w)}
-            for _ in range(FRAMES)
+            {**obs_np, "action": chunk[0] + offsets[w], PERTURBED_ACTION: chunk[t], **feedback_frame(w)}
+            for t in range(CHUNK)
         ]
         for obs_np, chunk in scenes
         for w in WORDS
     ]
-    write_dataset(tmp_path / "ds", "toy/orpa", dataset_features(chunk_size=CHUNK), episodes)
+    write_dataset(tmp_path / "ds", "toy/orpa", dataset_features(perturbed=True), episodes)
     ckpt = train(base, tmp_path / "ds", tmp_path / "out", "--steps=300", f"--policy.base_chunk_source={mode}")
 
     assert_base_weights_identical(ckpt, base)
@@ -140,9 +141,8 @@ def test_lerobot_eval_runs_an_orpa_checkpoint_on_the_stock_aloha_env_like_its_ba
     for p in make_act_orpa_pre_post_processors(cfg):
         p.save_pretrained(ckpt)
 
-    def evaluate(path: Path, out: Path) -> dict:
-        cli(
-            "lerobot-eval",
+    def evaluate(path: Path, out: Path, in_process: bool = False) -> dict:
+        args = [
             f"--policy.path={path}",
             "--env.type=aloha",
             "--env.task=AlohaTransferCube-v0",
@@ -152,15 +152,23 @@ def test_lerobot_eval_runs_an_orpa_checkpoint_on_the_stock_aloha_env_like_its_ba
             "--policy.device=cpu",
             f"--output_dir={out}",
             "--seed=3",
-            cwd=tmp_path,
-        )
+        ]
+        if in_process:  # lerobot-eval's own entry point and parser, as the command runs them
+            from lerobot.scripts.lerobot_eval import main
+
+            with pytest.MonkeyPatch.context() as mp:
+                mp.setattr(sys, "argv", ["lerobot-eval", *args])
+                mp.chdir(tmp_path)
+                main()
+        else:
+            cli("lerobot-eval", *args, cwd=tmp_path)
         return json.loads((out / "eval_info.json").read_text())
 
     def outcome(info: dict) -> list:
         return [[t["metrics"][k] for k in ("sum_rewards", "max_rewards", "successes")] for t in info["per_task"]]
 
-    orpa_info = evaluate(ckpt, tmp_path / "eval_orpa")
-    act_info = evaluate(base, tmp_path / "eval_act")
+    orpa_info = evaluate(ckpt, tmp_path / "eval_orpa")  # the command, on the ORPA checkpoint
+    act_info = evaluate(base, tmp_path / "eval_act", in_process=True)  # the reference it must equal
     assert orpa_info["overall"]["n_episodes"] == act_info["overall"]["n_episodes"] == 1
     assert outcome(orpa_info) == outcome(act_info)
     assert [Path(p).suffix for p in orpa_info["overall"]["video_paths"]] == [".mp4"]
@@ -175,14 +183,14 @@ def test_two_process_accelerate_training_saves_the_frozen_base_once(tmp_path):
             {
                 **random_obs(rng),
                 "action": np.zeros(STATE_DIM, np.float32),
-                PERTURBED_ACTION: np.zeros((CHUNK, STATE_DIM), np.float32),
+                PERTURBED_ACTION: np.zeros(STATE_DIM, np.float32),
                 **feedback_frame(w),
             }
             for _ in range(FRAMES)
         ]
         for w in WORDS[:2]
     ]
-    write_dataset(tmp_path / "ds", "toy/orpa", dataset_features(chunk_size=CHUNK), episodes)
+    write_dataset(tmp_path / "ds", "toy/orpa", dataset_features(perturbed=True), episodes)
     out = tmp_path / "ddp"
     proc = cli(
         "accelerate",

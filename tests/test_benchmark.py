@@ -79,6 +79,16 @@ def benchmark(config: dict, tmp: Path, *flags: str) -> subprocess.CompletedProce
                           check=False, env=env, capture_output=True, text=True, timeout=900)
 
 
+def benchmark_in_process(tmp: Path, *flags: str) -> None:
+    """lerobot-orpa-benchmark's own entry point and parser in this process, on the config benchmark() wrote (the
+    command itself runs in subprocess above); a refused run raises SystemExit with the message it prints."""
+    from lerobot_orpa.scripts.benchmark import main
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(sys, "argv", ["lerobot-orpa-benchmark", f"--config_path={tmp / 'bench.json'}", *flags])
+        main()
+
+
 def test_wilson_interval_matches_known_values():
     for (k, n), expected in {
         (0, 10): (0.0, 0.2775),
@@ -257,13 +267,13 @@ def test_missing_checkpoints_are_skipped_and_videos_kept(checkpoints, tmp_path):
     assert len(videos) == 2 and all(v.stat().st_size > 0 for v in videos)
     flags = ("--quick=true", "--n_episodes=1", "--batch_size=1", "--max_episodes_rendered=1",
              f"--output_dir={tmp_path / 'out'}")
-    again = benchmark(config, tmp_path, *flags)
-    assert again.returncode != 0 and "--output_dir" in again.stderr
+    with pytest.raises(SystemExit) as again:
+        benchmark_in_process(tmp_path, *flags)
+    assert "--output_dir" in str(again.value.code)
     # A run killed before results.json resumes: finished cells are read back, not evaluated again.
     timing = json.loads((tmp_path / "out" / "run.json").read_text())["timing"]
     (tmp_path / "out" / "results.json").unlink()
-    resumed = benchmark(config, tmp_path, *flags)
-    assert resumed.returncode == 0, resumed.stderr[-4000:]
+    benchmark_in_process(tmp_path, *flags)
     assert json.loads((tmp_path / "out" / "results.json").read_text())["rows"] == rows
     assert json.loads((tmp_path / "out" / "run.json").read_text())["timing"] == timing
     # The same folder retrained is another policy: its cells are evaluated again, not read back.
@@ -271,8 +281,7 @@ def test_missing_checkpoints_are_skipped_and_videos_kept(checkpoints, tmp_path):
     save_file({k: v + 1e-3 if v.is_floating_point() else v for k, v in weights.items()}, act / "model.safetensors")
     (tmp_path / "out" / "results.json").unlink()
     cells = len((tmp_path / "out" / "cells.jsonl").read_text().splitlines())
-    retrained = benchmark(config, tmp_path, *flags)
-    assert retrained.returncode == 0, retrained.stderr[-4000:]
+    benchmark_in_process(tmp_path, *flags)
     assert len((tmp_path / "out" / "cells.jsonl").read_text().splitlines()) == cells + 2
 
 

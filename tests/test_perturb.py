@@ -13,7 +13,7 @@ import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from lerobot_orpa.data.execution import Job, run
-from lerobot_orpa.data.perturbation import EpisodeSpec, action_chunks, sample_specs
+from lerobot_orpa.data.perturbation import EpisodeSpec, sample_specs
 from lerobot_orpa.feedback import (
     ARM_ID,
     DIRECTIONS,
@@ -148,25 +148,23 @@ def test_corrective_dataset_labels_and_alignment(corrective, demo, kin):
     assert ds.num_episodes == 3 and [r["word"] for r in recs].count("good") == 1
     for rec in recs:
         frames = col["episode_index"] == rec["episode_index"]
-        chunk = col[PERTURBED_ACTION][frames]
-        assert chunk.shape == (400, 100, 14)
+        perturbed = col[PERTURBED_ACTION][frames]
+        assert perturbed.shape == (400, 14)  # one row a frame: trainers cut the chunks
         # action is the reference demo action at the same t
         np.testing.assert_array_equal(col["action"][frames], src["action"])
-        # chunk[t][k] is the executed action at t + k, padded with the last one
-        np.testing.assert_array_equal(chunk, action_chunks(chunk[:, 0], 100))
         tokens = col[FEEDBACK_TOKEN][frames].reshape(-1)  # lerobot stores (1,) features as scalars
         if rec["word"] == "good":
             assert (tokens == GOOD).all() and not col[FEEDBACK_VECTOR][frames].any()
-            np.testing.assert_array_equal(chunk[:, 0], src["action"])
+            np.testing.assert_array_equal(perturbed, src["action"])
             continue
         assert (tokens == TOKEN_ID["too_left"]).all()
         np.testing.assert_allclose(col[FEEDBACK_VECTOR][frames], np.tile(DIRECTIONS["too_left"] * rec["magnitude"], (400, 1)),
                                    rtol=1e-6)
         assert (col[FEEDBACK_ARM][frames].reshape(-1) == ARM_ID[rec["arm"]]).all()
         assert 0.02 <= rec["magnitude"] <= 0.04 and rec["start_step"] == 0
-        assert_moved_as_word(grip_delta(kin, chunk[:, 0], src["action"], rec["arm"], GRASP), "too_left", rec["magnitude"],
+        assert_moved_as_word(grip_delta(kin, perturbed, src["action"], rec["arm"], GRASP), "too_left", rec["magnitude"],
                              REPLANNED_REL)
-        # Re-simulating chunk[t][0] reproduces the stored states: it is the action executed at t. The stored
+        # Re-simulating perturbed[t] reproduces the stored states: it is the action executed at t. The stored
         # environment_state is the perceived (displaced) cube: true position + offset.
         sim = AlohaSim(TASK)
         sim.reset(np.array(rec["object_pose"]))
@@ -174,7 +172,7 @@ def test_corrective_dataset_labels_and_alignment(corrective, demo, kin):
             np.testing.assert_allclose(col["observation.state"][frames][t], sim.qpos(), atol=1e-5)
             np.testing.assert_allclose(col["observation.environment_state"][frames][t][:3],
                                        sim.env_state()[:3] + rec["offset"][:3], atol=1e-5)
-            sim.step(chunk[t, 0])
+            sim.step(perturbed[t])
 
 
 def columns_of_demo(demo):
@@ -187,7 +185,7 @@ def test_batches_through_dataloader_with_action_chunks(corrective):
     ds = LeRobotDataset("test/corrective", root=corrective, delta_timestamps={"action": [i / 50 for i in range(10)]})
     batch = next(iter(torch.utils.data.DataLoader(ds, batch_size=4, shuffle=True)))
     assert batch["action"].shape == (4, 10, 14)
-    assert batch[PERTURBED_ACTION].shape == (4, 100, 14) and batch[PERTURBED_ACTION].dtype == torch.float32
+    assert batch[PERTURBED_ACTION].shape == (4, 14) and batch[PERTURBED_ACTION].dtype == torch.float32
     assert batch[FEEDBACK_TOKEN].numel() == 4 and batch[FEEDBACK_TOKEN].dtype == torch.int64
     assert batch[FEEDBACK_VECTOR].shape == (4, 6)
 
@@ -207,7 +205,7 @@ def test_kinematic_mode_copies_observations_and_is_deterministic(demo, kin, tmp_
         frames = ca["episode_index"] == rec["episode_index"]
         np.testing.assert_array_equal(ca["observation.state"][frames], src["observation.state"])
         np.testing.assert_array_equal(ca["observation.environment_state"][frames], src["observation.environment_state"])
-        assert_moved_as_word(grip_delta(kin, ca[PERTURBED_ACTION][frames][:, 0], src["action"], rec["arm"], GRASP),
+        assert_moved_as_word(grip_delta(kin, ca[PERTURBED_ACTION][frames], src["action"], rec["arm"], GRASP),
                              rec["word"], rec["magnitude"])
 
 
@@ -233,7 +231,7 @@ def test_action_only_fraction_mixes_demo_observations_into_a_resim_dataset(demo,
         if rec["word"] != "good":
             if rec["mode"] == "resim":  # the offset arm's own observations, off the demo's
                 assert np.abs(state - src["observation.state"]).max() > 0.01
-            assert_moved_as_word(grip_delta(kin, col[PERTURBED_ACTION][frames][:, 0], src["action"], "right", GRASP),
+            assert_moved_as_word(grip_delta(kin, col[PERTURBED_ACTION][frames], src["action"], "right", GRASP),
                                  "too_left", 0.03)
 
 
@@ -250,7 +248,7 @@ def test_execution_fraction_puts_the_error_in_the_execution_not_the_chunk(demo, 
     _, src = columns_of_demo(demo)
     rec = next(r for r in records(root) if r["execution"])
     frames = col["episode_index"] == rec["episode_index"]
-    np.testing.assert_array_equal(col[PERTURBED_ACTION][frames][:, 0], src["action"])  # the base's own chunk
+    np.testing.assert_array_equal(col[PERTURBED_ACTION][frames], src["action"])  # the base's own actions
     assert np.abs(col["observation.state"][frames] - src["observation.state"]).max() > 0.01  # run shifted
     target = col["action"][frames]
     assert_moved_as_word(grip_delta(kin, target, src["action"], "right", GRASP), "too_right", 0.03)
@@ -277,7 +275,7 @@ def test_start_phase_starts_the_perturbation_there(demo, tmp_path):
     _, src = columns_of_demo(demo)
     lift = dict(PHASES[TASK])["lift"]
     assert records(root)[0]["start_step"] == lift
-    first = col[PERTURBED_ACTION][:, 0]
+    first = col[PERTURBED_ACTION]
     np.testing.assert_array_equal(first[:lift], src["action"][:lift])
     assert np.abs(first[lift:] - src["action"][lift:]).max() > 1e-3
     # the label is on every frame, also before the start (the residual target is zero there)
@@ -404,8 +402,12 @@ def test_cli_runs_and_reports_bad_flags(demo, tmp_path):
     env = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl"}
     exe = [sys.executable, "-m", "lerobot_orpa.scripts.perturb", "--source.repo_id=test/demo", f"--source.root={demo}",
            "--repo_id=test/corrective"]
-    bad = subprocess.run([*exe, f"--root={tmp_path / 'x'}", "--magnitude_min=-1"], env=env, capture_output=True, text=True)
-    assert bad.returncode != 0 and "--magnitude_min" in bad.stderr
+    from lerobot_orpa.scripts.perturb import main  # a refused run through the same entry point, in this process
+
+    with pytest.MonkeyPatch.context() as mp, pytest.raises(SystemExit) as bad:
+        mp.setattr(sys, "argv", ["lerobot-orpa-perturb", *exe[3:], f"--root={tmp_path / 'x'}", "--magnitude_min=-1"])
+        main()
+    assert "--magnitude_min" in str(bad.value.code) and not (tmp_path / "x").exists()
     ok = subprocess.run([*exe, f"--root={tmp_path / 'y'}", "--mode=kinematic", "--directions=[too_cw,tilted_up]",
                          "--episodes_per_demo=3", "--good_fraction=0", "--rotation_magnitude_min=0.15",
                          "--rotation_magnitude_max=0.3"], env=env, capture_output=True, text=True)
@@ -438,3 +440,145 @@ def test_vision_tier_resim_renders_and_kinematic_copies_images(tmp_path):
         assert item["observation.images.top"].shape == (3, 48, 64)
         # a `good` episode re-simulated (or copied) looks like the demo (video compression aside)
         assert (item["observation.images.top"] - src["observation.images.top"]).abs().mean() < 0.03
+
+
+def _mink_ik(kin, qpos14, arm, target_pos, target_quat=None):
+    """The straightforward solve: AlohaKinematics._solve's loop with one mink.solve_ik call a step."""
+    import mink
+    import mujoco
+
+    from lerobot_orpa.kinematics import ARM_JOINTS, aloha
+
+    full = target_quat is not None
+    weight, rot_tolerance = (aloha.FULL_ORIENTATION, kin.rot_tolerance) if full else (0.0, np.inf)
+    rotation = mink.SO3(target_quat / np.linalg.norm(target_quat)) if full else mink.SO3.identity()
+    target = mink.SE3.from_rotation_and_translation(rotation, np.asarray(target_pos, dtype=np.float64))
+    task = mink.FrameTask(f"{arm}_grip", "site", position_cost=1.0, orientation_cost=weight,
+                          lm_damping=aloha.LM_DAMPING)
+    task.set_target(target)
+    config = mink.Configuration(kin.model)
+    config.update(np.clip(kin._model_q(qpos14), kin.lower, kin.upper))
+    limits = [mink.ConfigurationLimit(kin.model, gain=aloha.LIMIT_GAIN)]
+    site = kin.model.site(f"{arm}_grip").id
+    last = np.inf
+    for _ in range(kin.max_iters):
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, config.data.site_xmat[site])
+        pos_err = float(np.linalg.norm(config.data.site_xpos[site] - target.translation()))
+        rot_err = float(np.linalg.norm((target.rotation().inverse() @ mink.SO3(quat)).log())) if full else 0.0
+        if (pos_err < kin.pos_tolerance and rot_err < rot_tolerance) or last - (pos_err + 0.1 * rot_err) < 1e-7:
+            break
+        last = pos_err + 0.1 * rot_err
+        v = mink.solve_ik(config, [task], dt=1.0, solver="daqp", damping=aloha.DAMPING, limits=limits)
+        config.integrate_inplace(v * min(1.0, aloha.MAX_STEP / max(np.abs(v).max(), 1e-12)), 1.0)
+    assert pos_err < aloha.ACCEPT_POS and rot_err < rot_tolerance, "pick a reachable target for this test"
+    out = np.array(qpos14, dtype=np.float64)
+    joints = slice(0, 6) if arm == "left" else slice(6, 12)
+    out[ARM_JOINTS[arm]] = config.q[joints]
+    return out
+
+
+def test_ik_is_mink_solve_ik_bit_for_bit(demo, kin):
+    """The IK step calls daqp itself instead of going through mink.solve_ik and qpsolvers: the same arrays
+    into the same solver, so the same bits, for position-only and full-pose targets."""
+    import mink
+
+    from lerobot_orpa.kinematics import rotation_from_rpy
+
+    reference = np.asarray(LeRobotDataset("test/demo", root=demo).hf_dataset.with_format("numpy")["action"], float)
+    turn = rotation_from_rpy(0.0, 0.0, 0.1)
+    for t in (0, 60, GRASP, 250, 399):
+        for arm in ("left", "right"):
+            pos, quat = kin.fk(reference[t], arm)
+            shifted = pos + np.array([0.02, -0.015, 0.01])
+            np.testing.assert_array_equal(kin.ik(reference[t], arm, shifted), _mink_ik(kin, reference[t], arm, shifted))
+            turned = (turn @ mink.SO3(quat)).wxyz
+            np.testing.assert_array_equal(kin.ik(reference[t], arm, pos, turned),
+                                          _mink_ik(kin, reference[t], arm, pos, turned))
+
+
+@pytest.mark.parametrize("arm", ["left", "right"])
+def test_a_translation_solved_for_all_frames_at_once_matches_frame_by_frame(demo, kin, arm):
+    """offset_trajectory solves a translation's frames together (shift_many); frame_by_frame=True is a
+    StreamShift of shift_joints calls, bit for bit (resim executes it). The two agree to 1e-9 rad."""
+    from lerobot_orpa.kinematics.shift import StreamShift
+
+    reference = np.asarray(LeRobotDataset("test/demo", root=demo).hf_dataset.with_format("numpy")["action"], float)
+    for word in ("too_left", "too_close", "too_high"):
+        offset = DIRECTIONS[word] * MAG
+        together = kin.offset_trajectory(reference, arm, offset)
+        one_by_one = kin.offset_trajectory(reference, arm, offset, frame_by_frame=True)
+        stream = StreamShift(kin, arm, offset, resolve_rad=0.0)
+        np.testing.assert_array_equal(one_by_one, np.stack([a + stream.delta(a) for a in reference]))
+        assert np.abs(together - one_by_one).max() < 1e-9
+        assert np.abs(together - reference).max() > 0.01  # it did move the arm
+        solved, ok = kin.shift_many(reference, arm, offset)
+        assert ok.all()
+        for t in range(0, 400, 57):
+            np.testing.assert_allclose(solved[t], kin.shift_joints(reference[t], arm, offset), rtol=0, atol=1e-9)
+
+
+def test_shift_many_leaves_to_shift_joints_the_rows_it_cannot_stand_for(demo, kin):
+    from lerobot_orpa.kinematics import KinematicsError
+
+    reference = np.asarray(LeRobotDataset("test/demo", root=demo).hf_dataset.with_format("numpy")["action"], float)
+    rows = reference[[0, GRASP, 300]].copy()
+    rows[1, 3] = np.nan
+    solved, ok = kin.shift_many(rows, "right", DIRECTIONS["too_far"] * MAG)
+    assert ok.tolist() == [True, False, True]
+    np.testing.assert_allclose(solved[2], kin.shift_joints(rows[2], "right", DIRECTIONS["too_far"] * MAG), atol=1e-9)
+    at_limit = rows[0].copy()
+    at_limit[7] = kin.joint_limits("right")[0][0]  # the right waist at its limit: mink's QP would cut the step
+    _, ok = kin.shift_many(at_limit[None], "right", [0.03, 0, 0, 0, 0, 0])
+    assert not ok[0] and kin.shift_joints(at_limit, "right", [0.03, 0, 0, 0, 0, 0]).shape == (14,)
+    _, ok = kin.shift_many(rows[[0, 2]], "right", [1.5, 0, 0, 0, 0, 0])  # out of reach: shift_joints says why
+    assert not ok.any()
+    with pytest.raises(KinematicsError, match="cannot reach"):
+        kin.shift_joints(rows[0], "right", [1.5, 0, 0, 0, 0, 0])
+    with pytest.raises(KinematicsError, match="translations"):
+        kin.shift_many(rows, "right", DIRECTIONS["too_cw"] * 0.2)
+
+
+def test_state_tier_episodes_written_at_once_equal_add_frame_ones(demo, tmp_path):
+    """Without cameras an episode goes to lerobot's save_episode as one buffer (and lerobot's per-frame image
+    embedding is skipped, there being no image): the files hold what add_frame frame by frame writes."""
+    from lerobot.utils.constants import DEFAULT_FEATURES
+
+    root = perturb(cfg_for(demo, tmp_path / "at_once", mode="kinematic", episodes_per_demo=2, good_fraction=0.5,
+                           seed=1, execution_fraction=1.0))
+    fast, col = columns(root)
+    features = {k: v for k, v in fast.meta.features.items() if k not in DEFAULT_FEATURES}
+    slow = LeRobotDataset.create("test/corrective", fast.fps, features, root=tmp_path / "by_frame")
+    for episode in range(fast.num_episodes):
+        for i in np.flatnonzero(col["episode_index"] == episode):
+            slow.add_frame({**{k: col[k][i].reshape(features[k]["shape"]) for k in features},
+                            "task": fast.meta.tasks.index[col["task_index"][i]]})
+        slow.save_episode()
+    slow.finalize()
+    _, expected = columns(tmp_path / "by_frame")
+    assert col.keys() == expected.keys()
+    for key in col:
+        np.testing.assert_array_equal(col[key], expected[key], err_msg=key)
+    stats = [json.loads((r / "meta" / "stats.json").read_text()) for r in (root, tmp_path / "by_frame")]
+    assert stats[0] == stats[1]
+    by_frame = LeRobotDataset("test/corrective", root=tmp_path / "by_frame").meta.episodes.to_pandas()
+    assert fast.meta.episodes.to_pandas().equals(by_frame)
+
+
+@pytest.mark.parametrize("import_main", [True, False])
+def test_workers_skip_importing_the_script_unless_asked(tmp_path, import_main):
+    """import_main=False: spawned workers do not re-run the parent's __main__ (perturb's imports lerobot and
+    torch); results come in order either way."""
+    log = tmp_path / "runs.txt"
+    script = tmp_path / "script.py"
+    script.write_text(
+        "import math, sys\n"
+        f"open({str(log)!r}, 'a').write(__name__ + '\\n')\n"
+        "from lerobot_orpa.scripts.ordered_pool import ordered_map\n"
+        "if __name__ == '__main__':\n"
+        f"    out = list(ordered_map(math.factorial, range(40), 2, import_main={import_main}))\n"
+        "    assert out == [math.factorial(i) for i in range(40)], out\n"
+    )
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert log.read_text().split() == ["__main__"] + (["__mp_main__"] * 2 if import_main else [])

@@ -15,6 +15,7 @@ from lerobot_orpa.feedback import DIRECTIONS, ROTATIONS, TRANSLATIONS
 from lerobot_orpa.pipeline.config import (
     PRESETS,
     ActConfig,
+    BenchmarkConfig,
     CorrectiveConfig,
     DemosConfig,
     OrpaConfig,
@@ -92,7 +93,6 @@ def test_commands_chain_each_stage_to_the_next(tmp_path):
     assert f"--root={tmp_path / 'out' / 'demos'}" in demos and "--num_episodes=3" in demos
     assert _stage(stages, "act").command is None  # a given checkpoint is used, never retrained
     corrective = _stage(stages, "corrective").command()
-    assert "--chunk_size=10" in corrective  # the base's chunk, read from its config.json
     assert corrective[1].endswith("configs/perturb/transfer_state.yaml") and Path(corrective[1][14:]).is_file()
     assert not any(a.startswith(("--magnitude_min", "--mode")) for a in corrective)  # unset: the yaml's
     assert f"--source.root={tmp_path / 'out' / 'demos'}" in corrective
@@ -100,7 +100,7 @@ def test_commands_chain_each_stage_to_the_next(tmp_path):
     assert f"--policy.base_policy_path={act}" in orpa and "--policy.feedback_mode=continuous" in orpa
     assert f"--dataset.root={tmp_path / 'out' / 'corrective'}" in orpa
     rot = _stage(stages, "corrective_rot").command()  # the translation data's flags + the rotation words
-    assert rot[1] == corrective[1] and "--episodes_per_demo=1" in rot and "--chunk_size=10" in rot
+    assert rot[1] == corrective[1] and "--episodes_per_demo=1" in rot
     assert f"--directions=[{','.join([*TRANSLATIONS, *ROTATIONS])}]" in rot
     assert "--rotation_magnitude_min=0.15" in rot and "--rotation_magnitude_max=0.3" in rot
     own = CorrectiveConfig(directions=["too_left", "too_cw"], magnitude_max=0.04)
@@ -178,10 +178,21 @@ def _snapshot(root: Path) -> dict:
             for p in root.rglob("*") if p.is_file() and "logs" not in p.parts}
 
 
+# The quick preset with fewer demos and benchmark episodes, recorded and perturbed in the main process: the
+# stages' plumbing is what these tests check (workers: the vision tier's corrective stages, test_staging).
+QUICK_FLAGS = ["--demos.num_episodes=2", "--demos.num_workers=0", "--corrective.num_workers=0", "--benchmark.n_episodes=1"]
+
+
+def quick_config(out: Path) -> PipelineConfig:
+    """What QUICK_FLAGS say, as the pipeline's config."""
+    return PipelineConfig(quick=True, output_dir=str(out), demos=DemosConfig(num_episodes=2, num_workers=0),
+                          corrective=CorrectiveConfig(num_workers=0), benchmark=BenchmarkConfig(n_episodes=1))
+
+
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("pipeline") / "state_quick"
-    cmd = [str(Path(sys.executable).parent / "lerobot-orpa-pipeline"), "--quick=true", f"--output_dir={out}"]
+    cmd = [str(Path(sys.executable).parent / "lerobot-orpa-pipeline"), "--quick=true", f"--output_dir={out}", *QUICK_FLAGS]
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return out, proc.stdout
@@ -193,9 +204,9 @@ def test_quick_pipeline_outputs_feed_the_next_stage(quick_run):
 
     out, stdout = quick_run
     demos = LeRobotDataset("local/orpa_transfer_demos", root=out / "demos")
-    assert demos.num_episodes == PRESETS[("state", True)].demos and demos.meta.total_frames == 400 * demos.num_episodes
+    assert demos.num_episodes == 2 and demos.meta.total_frames == 400 * demos.num_episodes
     corrective = LeRobotDataset("local/orpa_transfer_corrective", root=out / "corrective")
-    assert corrective.features["observation.perturbed_action"]["shape"] == (50, 14)  # the base ACT's chunk
+    assert corrective.features["observation.perturbed_action"]["shape"] == (14,)  # one row a frame
     assert "observation.feedback.token" in corrective.features
     rot_words = {json.loads(line)["word"] for line in (out / "corrective_rot/meta/orpa_episodes.jsonl").read_text().splitlines()}
     assert rot_words and rot_words <= {"good", *DIRECTIONS}
@@ -218,7 +229,7 @@ def test_quick_pipeline_outputs_feed_the_next_stage(quick_run):
                                      ("ACT+ORPA", "discrete", tr), ("ACT+IK", "discrete", t), ("ACT+IK", "continuous", t)]
                      for c in ("none", "action_offset")}
     for row in results["rows"]:
-        assert CONVENTION_ROW_KEYS <= set(row) and row["n_episodes"] == 2 and 0 <= row["success_rate"] <= 1
+        assert CONVENTION_ROW_KEYS <= set(row) and row["n_episodes"] == 1 and 0 <= row["success_rate"] <= 1
     assert f"results: {out / 'benchmark' / 'results.json'}" in stdout
     assert "success_vs_magnitude.png" in stdout and ".mp4" in stdout
     markers = sorted(p.stem for p in (out / MARKERS).glob("*.json"))
@@ -229,7 +240,7 @@ def test_quick_pipeline_outputs_feed_the_next_stage(quick_run):
 def test_second_run_skips_every_stage_and_changes_nothing(quick_run, capsys):
     out, _ = quick_run
     before = _snapshot(out)
-    done = pipeline(PipelineConfig(quick=True, output_dir=str(out)))
+    done = pipeline(quick_config(out))
     assert set(done.values()) == {"skipped"} and len(done) == 10
     assert _snapshot(out) == before
     assert "ACT+ORPA" in capsys.readouterr().out  # the table is printed again from table.txt

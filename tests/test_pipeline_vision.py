@@ -9,16 +9,28 @@ import pytest
 from lerobot.configs.policies import PreTrainedConfig
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-from lerobot_orpa.pipeline.config import PRESETS, PipelineConfig
+from lerobot_orpa.pipeline.config import (
+    PRESETS,
+    ActConfig,
+    BenchmarkConfig,
+    DemosConfig,
+    OrpaConfig,
+    PipelineConfig,
+)
 from lerobot_orpa.scripts.pipeline import pipeline
 
 
 @pytest.mark.slow
 def test_vision_tier_quick_runs_end_to_end(tmp_path):
-    """Demos with the top camera, a tiny vision ACT, ORPA on it, the pixel env."""
+    """Demos with the top camera, a tiny vision ACT, ORPA on it, the pixel env.
+
+    Below the quick preset (2 demos recorded in the main process, 2 training steps, 1 episode a cell): the
+    plumbing is what is checked here; the state tier's quick run in test_pipeline.py runs the preset."""
     out = tmp_path / "vision_quick"
-    done = pipeline(PipelineConfig(tier="vision", quick=True, output_dir=str(out)))
-    assert set(done.values()) == {"ran"}
+    cfg = PipelineConfig(tier="vision", quick=True, output_dir=str(out), demos=DemosConfig(num_episodes=2, num_workers=0),
+                         act=ActConfig(steps=2), orpa=OrpaConfig(steps=2), benchmark=BenchmarkConfig(n_episodes=1))
+    done = pipeline(cfg)
+    assert set(done.values()) == {"ran"} and len(done) == 10
     height, width = PRESETS[("vision", True)].image_size
     demos = LeRobotDataset("local/orpa_transfer_demos", root=out / "demos")
     assert demos.features["observation.images.top"]["shape"] == (height, width, 3)

@@ -1,6 +1,7 @@
 """lerobot-orpa-record end to end: scripted teleop + scripted feedback on aloha_sim, in subprocess."""
 
 import json
+import logging
 import os
 import subprocess
 import sys
@@ -40,11 +41,10 @@ def expected(episode: int, frame: int) -> tuple[str, list[float], int]:
     return "none", [0.0] * 6, 0
 
 
-def record(tmp_path: Path, *extra: str) -> subprocess.CompletedProcess:
+def record_args(tmp_path: Path, *extra: str) -> list[str]:
     events = tmp_path / "events.jsonl"
     events.write_text("\n".join(json.dumps(e) for e in EVENTS))
-    args = [
-        str(BIN / "lerobot-orpa-record"),
+    return [
         "--robot.type=aloha_sim",
         "--robot.cameras=[top]",
         "--robot.camera_height=24",
@@ -66,8 +66,27 @@ def record(tmp_path: Path, *extra: str) -> subprocess.CompletedProcess:
         "--display_data=false",
         *extra,
     ]
-    return subprocess.run(args, env={**os.environ, **ENV}, capture_output=True, text=True, timeout=600,
+
+
+def record(tmp_path: Path, *extra: str) -> subprocess.CompletedProcess:
+    return subprocess.run([str(BIN / "lerobot-orpa-record"), *record_args(tmp_path, *extra)],
+                          env={**os.environ, **ENV}, capture_output=True, text=True, timeout=600,
                           stdin=subprocess.DEVNULL)
+
+
+def refused_in_process(tmp_path: Path, monkeypatch, capsys, *extra: str) -> str:
+    """lerobot-orpa-record's own entry point and parser in this process (the command itself runs in the
+    `recorded` fixture): a session refused before it records exits non-zero; returns what it printed."""
+    from lerobot_orpa.scripts.record import main
+
+    monkeypatch.setattr(sys, "argv", ["lerobot-orpa-record", *record_args(tmp_path, *extra)])
+    monkeypatch.setattr(logging.getLogger(), "handlers", [])  # as in a new process: none left by earlier tests
+    for key, value in ENV.items():
+        monkeypatch.setenv(key, value)
+    with pytest.raises(SystemExit) as stop:
+        main()
+    assert stop.value.code not in (0, None)
+    return capsys.readouterr().err
 
 
 @pytest.fixture(scope="module")
@@ -113,33 +132,33 @@ def test_everything_lerobot_record_writes_is_there_and_episodes_follow_the_seed(
     assert not list(recorded.parent.glob(".ds.partial-*"))
 
 
-def test_a_failed_session_leaves_no_dataset(tmp_path):
-    proc = record(tmp_path, f"--feedback.path={tmp_path / 'missing.jsonl'}")
-    assert proc.returncode != 0 and "--feedback.path" in proc.stderr
+def test_a_failed_session_leaves_no_dataset(tmp_path, monkeypatch, capsys):
+    assert "--feedback.path" in refused_in_process(tmp_path, monkeypatch, capsys,
+                                                   f"--feedback.path={tmp_path / 'missing.jsonl'}")
     assert not (tmp_path / "ds").exists() and not list(tmp_path.glob(".ds.partial-*"))
 
 
-def test_an_unmapped_key_in_the_events_file_stops_the_session_before_it_records(tmp_path):
+def test_an_unmapped_key_in_the_events_file_stops_the_session_before_it_records(tmp_path, monkeypatch, capsys):
     events = tmp_path / "bad.jsonl"
     events.write_text('{"step": 3, "key": "a"}\n\n{"step": 5, "key": "x"}\n')
-    proc = record(tmp_path, f"--feedback.path={events}")
-    assert proc.returncode != 0
-    assert f"error: {events}:3: key 'x' is not mapped" in proc.stderr, proc.stderr[-4000:]
-    assert "Traceback" not in proc.stderr
+    err = refused_in_process(tmp_path, monkeypatch, capsys, f"--feedback.path={events}")
+    assert f"error: {events}:3: key 'x' is not mapped" in err, err[-4000:]
+    assert "Traceback" not in err
     assert not (tmp_path / "ds").exists() and not list(tmp_path.glob(".ds.partial-*"))
 
 
-def test_the_recorded_dataset_trains_act_orpa(recorded, tmp_path):
+def test_the_recorded_dataset_trains_act_orpa(recorded, tmp_path, monkeypatch):
+    """lerobot-train's own entry point, in this process (test_act_orpa_e2e runs the command itself)."""
+    from lerobot.scripts.lerobot_train import main
+
     base = make_tiny_act(tmp_path / "act", image_shape=(3, 24, 32), env_dim=7)
     out = tmp_path / "train"
-    proc = subprocess.run(
-        [
-            str(BIN / "lerobot-train"), "--policy.type=act_orpa", f"--policy.base_policy_path={base}",
-            "--dataset.repo_id=local/orpa_feedback", f"--dataset.root={recorded}", "--policy.push_to_hub=false",
-            f"--output_dir={out}", "--policy.device=cpu", "--steps=2", "--batch_size=2", "--num_workers=0",
-            "--save_freq=2", "--log_freq=1",
-        ],
-        env={**os.environ, **ENV}, capture_output=True, text=True, timeout=900, cwd=tmp_path,
-    )
-    assert proc.returncode == 0, proc.stderr[-4000:]
+    monkeypatch.setattr(sys, "argv", [
+        "lerobot-train", "--policy.type=act_orpa", f"--policy.base_policy_path={base}",
+        "--dataset.repo_id=local/orpa_feedback", f"--dataset.root={recorded}", "--policy.push_to_hub=false",
+        f"--output_dir={out}", "--policy.device=cpu", "--steps=2", "--batch_size=2", "--num_workers=0",
+        "--save_freq=2", "--log_freq=1",
+    ])
+    monkeypatch.chdir(tmp_path)
+    main()
     assert (out / "checkpoints" / "last" / "pretrained_model" / "model.safetensors").is_file()

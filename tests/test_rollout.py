@@ -117,17 +117,22 @@ def test_too_left_changes_the_next_action_by_the_clamped_residual(checkpoints, t
     assert diff.max() <= CLAMP + 1e-5 and diff.max() > CLAMP - 1e-4, "the residual is clamped, and the clamp binds"
 
 
-def test_a_bad_events_file_stops_the_rollout_before_the_policy_is_loaded(tmp_path):
+def test_a_bad_events_file_stops_the_rollout_before_the_policy_is_loaded(tmp_path, monkeypatch, capsys):
+    """lerobot-orpa-rollout's own entry point and parser, in this process (the command itself is the test above)."""
+    from lerobot_orpa.scripts.rollout import main
+
     events = tmp_path / "events.jsonl"
     events.write_text('{"step": 1, "token": "too_left"}\n{"step": 9, "token": "too_left", "magnitude": -0.02}\n')
-    proc = subprocess.run(  # the policy does not exist: loading it would fail first
-        [str(BIN / "lerobot-orpa-rollout"), *rollout_args(tmp_path / "no_such_policy", tmp_path / "ds"),
-         "--feedback.type=scripted", f"--feedback.path={events}"],
-        env={**os.environ, **ENV}, capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL,
-    )
-    assert proc.returncode != 0
-    assert f"error: {events}:2: `magnitude` must be positive, got -0.02" in proc.stderr, proc.stderr[-4000:]
-    assert "Traceback" not in proc.stderr
+    # the policy does not exist: loading it would fail first
+    monkeypatch.setattr(sys, "argv", ["lerobot-orpa-rollout", *rollout_args(tmp_path / "no_such_policy", tmp_path / "ds"),
+                                      "--feedback.type=scripted", f"--feedback.path={events}"])
+    monkeypatch.setattr(logging.getLogger(), "handlers", [])  # as in a new process: none left by earlier tests
+    with pytest.raises(SystemExit) as stop:
+        main()
+    err = capsys.readouterr().err
+    assert stop.value.code not in (0, None)
+    assert f"error: {events}:2: `magnitude` must be positive, got -0.02" in err, err[-4000:]
+    assert "Traceback" not in err
     assert not (tmp_path / "ds").exists()
 
 

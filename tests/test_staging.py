@@ -2,6 +2,7 @@
 killed or interrupted run (its workers, its temporaries), two runs on one root; in-process and with the
 real CLIs."""
 
+import importlib
 import os
 import re
 import shutil
@@ -129,6 +130,16 @@ def worker(pid: int) -> int | None:
     return None
 
 
+def run_in_process(cmd: list[str], monkeypatch) -> None:
+    """The command's own entry point and parser, in this process: a run that does not need to be killed or
+    held (a refused run raises SystemExit with the message the command prints)."""
+    module = {"lerobot-orpa-perturb": "perturb", "lerobot-orpa-sim-record": "sim_record"}[Path(cmd[0]).name]
+    main = importlib.import_module(f"lerobot_orpa.scripts.{module}").main
+    with monkeypatch.context() as mp:
+        mp.setattr(sys, "argv", cmd)
+        main()
+
+
 def finish(proc: subprocess.Popen) -> tuple[int, str]:
     _, err = proc.communicate(timeout=300)
     return proc.returncode, err
@@ -145,7 +156,8 @@ def wait_gone(family: list[int], what: str) -> None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("cli", ["perturb", "sim-record"])
-def test_a_killed_run_leaves_no_process_and_the_next_run_removes_its_temporaries(cli, demo, tmp_path, started):
+def test_a_killed_run_leaves_no_process_and_the_next_run_removes_its_temporaries(cli, demo, tmp_path, started,
+                                                                                   monkeypatch):
     root = tmp_path / "out"
     many = ["--episodes_per_demo=20"] if cli == "perturb" else []
     run = start(started, command(cli, root, demo, "--num_workers=1", *many))
@@ -157,8 +169,7 @@ def test_a_killed_run_leaves_no_process_and_the_next_run_removes_its_temporaries
     run.kill()
     run.wait()
     wait_gone(family, "the killed run's processes")
-    rc, err = finish(start(started, command(cli, root, demo)))
-    assert rc == 0, err[-3000:]
+    run_in_process(command(cli, root, demo), monkeypatch)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # no temp folder, no lock file
     assert LeRobotDataset("test/x", root=root).num_episodes == 1
 
@@ -180,16 +191,19 @@ def test_ctrl_c_stops_a_run_with_workers_and_leaves_nothing(demo, tmp_path, star
 
 
 @pytest.mark.slow
-def test_of_two_runs_on_one_root_the_second_fails_clearly_and_the_first_writes_it_whole(demo, tmp_path, started):
+def test_of_two_runs_on_one_root_the_second_fails_clearly_and_the_first_writes_it_whole(demo, tmp_path, started,
+                                                                                         monkeypatch):
     root = tmp_path / "out"
     first = start(started, command("perturb", root, demo, "--num_workers=1", "--episodes_per_demo=2"))
     held = wait_for(lambda: worker(first.pid), "the first run's worker")
     os.kill(held, signal.SIGSTOP)  # the first run holds the root and cannot finish until its worker goes on
-    try:
-        rc, err = finish(start(started, command("perturb", root, demo, "--episodes_per_demo=3")))
+    try:  # the second run in this process, the first (holding the root) in its own
+        with pytest.raises(SystemExit) as second:
+            run_in_process(command("perturb", root, demo, "--episodes_per_demo=3"), monkeypatch)
     finally:
         os.kill(held, signal.SIGCONT)
-    assert rc != 0 and f"--root={root} is being written by another run" in err, err[-3000:]
+    err = str(second.value.code)
+    assert f"--root={root} is being written by another run" in err, err[-3000:]
     rc, err = finish(first)
     assert rc == 0, err[-3000:]
     dataset = LeRobotDataset("test/corrective", root=root)
