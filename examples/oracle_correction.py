@@ -21,7 +21,7 @@ all that continuous feedback tells a correction.
 `--cancel` commands, instead, the action whose execution under the fault is the policy's own
 (envs.ActionOffset.undo, through the fault's own solver state): the arm runs what the policy commands. For a
 turn, the opposite turn's fresh solve can land on another wrist branch than the one the fault's solves have
-followed since the first step (docs/results.md, session 17). No feedback carries what --cancel reads.
+followed since the first step (docs/results.md). No feedback carries what --cancel reads.
 Seeds 100000 upward, the benchmark's; one line per episode (arm, word, size, success), then the counts per arm.
 """
 

@@ -35,7 +35,7 @@ METHODS: dict[str, Method] = {
     "orpa_discrete": Method("ACT+ORPA", "discrete", "translation", ("act_orpa",)),
     "orpa_continuous": Method("ACT+ORPA", "continuous", "translation", ("act_orpa",)),
     "orpa_rot_discrete": Method("ACT+ORPA", "discrete", "translation+rotation", ("act_orpa",)),
-    # Not in the paper's table: a turn's size, said (docs/results.md, session 16).
+    # Not in the paper's table: a turn's size, said (docs/results.md).
     "orpa_rot_continuous": Method("ACT+ORPA", "continuous", "translation+rotation", ("act_orpa",)),
     "ik_discrete": Method("ACT+IK", "discrete", "translation", ("act_ik",)),
     "ik_continuous": Method("ACT+IK", "continuous", "translation", ("act_ik",)),

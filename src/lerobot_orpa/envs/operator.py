@@ -17,7 +17,7 @@ The word is the one whose error the operator saw beyond its tolerance in most of
 steps (ties: the larger mean error along it), `good` if none was; with sight_steps 0 it is
 feedback.token_for_error of the error at the moment. Why not the moment's own error: leaving home, the
 base's arm sags up to 2.5 cm below the reference, so at one step a sideways fault can be the smaller error
-though it has been there all along (insertion, docs/results.md session 15). Gaussian noise is added to what
+though it has been there all along (insertion, docs/results.md). Gaussian noise is added to what
 it sees, one draw per judgement. In `continuous` mode the vector is a direction with a magnitude, from the
 mean error over the watched steps (the moment's with sight_steps 0): the word's direction times the error
 along it (`vector="named"`, what a person says: "2.3 cm too left", and the form corrective data is labelled

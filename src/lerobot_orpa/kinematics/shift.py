@@ -32,7 +32,7 @@ class StreamShift:
     solve after the first starts from the last solution and follows one of them through the motion. Solved
     fresh, a 0.16 rad `too_cw` of the right arm flipped between them on consecutive steps and MuJoCo's
     physics blew up (mjWARN_BADQACC); a correction and the fault it undoes, each a StreamShift, crossed
-    over at different steps and missed each other by up to 13 cm (docs/results.md, session 12).
+    over at different steps and missed each other by up to 13 cm (docs/results.md).
     After the first solve the change moves toward each new one by at most MAX_RATE_RAD per step, as a
     velocity-limited servo would, so a jump that remains (a solve held at a joint limit) stays a motion.
     """

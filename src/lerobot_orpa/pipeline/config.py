@@ -58,8 +58,8 @@ PRESETS: dict[tuple[str, bool], Sizes] = {
 # (docs/results.md). act_orpa and act_ik follow an ensembling base step by step.
 # The continuous ORPA learns sizes said 7 mm off: the operator's insertion sizes are 0.58 cm off the fault on
 # average (its base's path lies off the reference's along y), and with the noise it went from 88% to 98%;
-# on cube transfer (0.40 cm) 191 and 189 of 200 without and with, so it stays off there (docs/results.md,
-# session 16). A discrete ORPA reads no size, and the flag changes nothing in it.
+# on cube transfer (0.40 cm) 191 and 189 of 200 without and with, so it stays off there (docs/results.md).
+# A discrete ORPA reads no size, and the flag changes nothing in it.
 TASK_SIZES: dict[tuple[str, str, bool], dict] = {
     (INSERTION, "state", False): {
         "demos": 200, "act_steps": 4000,
