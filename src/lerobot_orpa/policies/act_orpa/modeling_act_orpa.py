@@ -133,12 +133,14 @@ class ActOrpaPolicy(PreTrainedPolicy):
         stats_path: the checkpoint whose preprocessor holds the base's stats, when the base folder may be gone."""
         super().__init__(config)
         self.config = config
+        stats = None  # the base's normalization stats, read once
         if weights_from_checkpoint:
             self.base = build_act(config.base_config)
             scale = torch.ones(self.base.config.action_feature.shape[0])
         else:
             self.base = load_act(config.base_policy_path, config.base_config)
-            scale = action_scale(self.base.config, read_base_stats(config.base_policy_path))
+            stats = read_base_stats(config.base_policy_path)
+            scale = action_scale(self.base.config, stats)
         base_cfg = self.base.config
         self._check_features(base_cfg)
         if config.n_action_steps is None:
@@ -188,9 +190,9 @@ class ActOrpaPolicy(PreTrainedPolicy):
         self._image_features: list[Tensor] = []
         if self.image_keys:
             self.base.model.backbone.register_forward_hook(self._keep_backbone_features)
-        self._chunks = None if dataset_meta is None else self._episode_chunks(
-            dataset_meta, read_base_stats(stats_path or config.base_policy_path)
-        )
+        if dataset_meta is not None and stats is None:  # a checkpoint: its preprocessor holds them
+            stats = read_base_stats(stats_path or config.base_policy_path)
+        self._chunks = None if dataset_meta is None else self._episode_chunks(dataset_meta, stats)
         self._cache = None if self._chunks is None else FrameCache(len(self._chunks))
         self.reset()
 
