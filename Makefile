@@ -7,7 +7,7 @@ PYTHON312 ?= $(shell for p in $$HOME/.pyenv/versions/3.12*/bin/python3.12 $$(com
 VENV := .venv
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test quick-demo
+.PHONY: demo test quick-demo lint
 
 $(STAMP): pyproject.toml
 	@test -n "$(PYTHON312)" || { echo "Python 3.12 not found: install it or pass PYTHON312=/path/to/python3.12"; exit 1; }
@@ -22,7 +22,12 @@ demo: $(STAMP)
 quick-demo: $(STAMP)
 	$(VENV)/bin/lerobot-orpa-pipeline --quick=true
 
-# Two pytest-xdist workers, one per core, a test file each at a time (a file's fixtures are built once), in
-# collection order (tests/conftest.py puts the longest files first).
-test: $(STAMP)
+# ruff's lint and format checks (pyproject.toml [tool.ruff]); `ruff format . && ruff check --fix .` repairs most.
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+# The lint checks, then two pytest-xdist workers, one per core, a test file each at a time (a file's fixtures
+# are built once), in collection order (tests/conftest.py puts the longest files first).
+test: lint
 	MUJOCO_GL=egl HF_HUB_OFFLINE=1 $(VENV)/bin/python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder

@@ -13,9 +13,9 @@ from lerobot.policies.factory import get_policy_class, make_pre_post_processors
 import lerobot_policy_act_orpa  # noqa: F401  (registers act_orpa, act_ik, aloha_orpa)
 from lerobot_orpa.benchmark.config import METHODS, BenchmarkConfig
 from lerobot_orpa.benchmark.run import failure_config
+from lerobot_orpa.core.tasks import TASKS, TRANSFER_CUBE
 from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
 from lerobot_orpa.envs.operator import OperatorConfig
-from lerobot_orpa.sim import TASKS, TRANSFER_CUBE
 
 
 def load(path: str, n_action_steps: int | None = None):
@@ -67,5 +67,9 @@ def fault_env(args, **operator) -> AlohaOrpaGymEnv:
     unless `operator` (OperatorConfig fields) says otherwise."""
     method = METHODS["orpa_rot_discrete" if args.rotations else "orpa_discrete"]
     operator = OperatorConfig(lead_steps=args.lead_steps, sight_steps=args.sight_steps, **operator)
-    return AlohaOrpaGymEnv(task=args.task, failure=failure_config(BenchmarkConfig(), "action_offset", method),
-                           operator=operator, render_mode=None)
+    return AlohaOrpaGymEnv(
+        task=args.task,
+        failure=failure_config(BenchmarkConfig(), "action_offset", method),
+        operator=operator,
+        render_mode=None,
+    )

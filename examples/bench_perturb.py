@@ -37,7 +37,7 @@ CONFIG = Path(__file__).resolve().parents[1] / "configs" / "perturb" / "transfer
 
 
 def _config(args, root: Path, num_workers: int):
-    from lerobot_orpa.scripts.perturb import PerturbConfig, SourceConfig
+    from lerobot_orpa.data.generate import PerturbConfig, SourceConfig
 
     values = yaml.safe_load(CONFIG.read_text())
     values.update(mode=args.mode, num_workers=num_workers, images=False, overwrite=True)
@@ -45,8 +45,9 @@ def _config(args, root: Path, num_workers: int):
         values["action_only_fraction"] = 0.0  # every kinematic episode is action-only already
     if args.episodes_per_demo is not None:
         values["episodes_per_demo"] = args.episodes_per_demo
-    return PerturbConfig(source=SourceConfig(args.source_repo_id, args.source_root), repo_id="local/bench",
-                         root=str(root), **values)
+    return PerturbConfig(
+        source=SourceConfig(args.source_repo_id, args.source_root), repo_id="local/bench", root=str(root), **values
+    )
 
 
 def _timed(owner, name: str, totals: dict, key: str, depth: dict) -> None:
@@ -76,7 +77,7 @@ def _cpu_s() -> float:
 
 def _perturb(cfg) -> tuple[float, float, int, float]:
     """(episodes/s as perturb prints it, wall s of the call, episodes, CPU s of the call)."""
-    from lerobot_orpa.scripts.perturb import perturb
+    from lerobot_orpa.data.generate import perturb
 
     out = StringIO()
     start, cpu = time.perf_counter(), _cpu_s()
@@ -97,7 +98,7 @@ def split(args) -> dict:
     """perturb in this process (--num_workers=0) with timers around IK, physics and writing."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    import lerobot_orpa.scripts.perturb as perturb_script
+    import lerobot_orpa.data.generate as perturb_script
     from lerobot_orpa.kinematics import AlohaKinematics
     from lerobot_orpa.sim import AlohaSim
 
@@ -148,8 +149,13 @@ def main() -> None:
         env = dict(os.environ)
         if versions[i] is not None:
             env["PYTHONPATH"] = os.pathsep.join([str(Path(versions[i]).resolve()), env.get("PYTHONPATH", "")])
-        run = subprocess.run([sys.executable, __file__, *argv, "--child", what, "--index", str(i)], env=env,
-                             check=True, capture_output=True, text=True)
+        run = subprocess.run(
+            [sys.executable, __file__, *argv, "--child", what, "--index", str(i)],
+            env=env,
+            check=True,
+            capture_output=True,
+            text=True,
+        )
         return json.loads(run.stdout.strip().splitlines()[-1])
 
     rates, walls, cpus, episodes = [[] for _ in versions], [[] for _ in versions], [[] for _ in versions], 0
@@ -163,13 +169,16 @@ def main() -> None:
     for i, src in enumerate(versions):
         s = child("split", i)
         t = s["s_per_episode"]
-        print(f"{src or 'installed'} ({args.mode}, {episodes} episodes): "
-              f"{statistics.median(rates[i]):.2f} episodes/s with --num_workers={args.num_workers} "
-              f"(runs: {', '.join(f'{x:.2f}' for x in rates[i])}; perturb() call {statistics.median(walls[i]):.1f} s, "
-              f"{statistics.median(cpus[i]) * 1e3:.0f} ms CPU an episode, workers included); "
-              f"in-process {s['episodes_per_s']:.2f} episodes/s, per episode IK {t['ik'] * 1e3:.0f} ms, "
-              f"physics {t['physics'] * 1e3:.0f} ms, writing {t['writing'] * 1e3:.0f} ms, "
-              f"other {t['other'] * 1e3:.0f} ms", flush=True)
+        print(
+            f"{src or 'installed'} ({args.mode}, {episodes} episodes): "
+            f"{statistics.median(rates[i]):.2f} episodes/s with --num_workers={args.num_workers} "
+            f"(runs: {', '.join(f'{x:.2f}' for x in rates[i])}; perturb() call {statistics.median(walls[i]):.1f} s, "
+            f"{statistics.median(cpus[i]) * 1e3:.0f} ms CPU an episode, workers included); "
+            f"in-process {s['episodes_per_s']:.2f} episodes/s, per episode IK {t['ik'] * 1e3:.0f} ms, "
+            f"physics {t['physics'] * 1e3:.0f} ms, writing {t['writing'] * 1e3:.0f} ms, "
+            f"other {t['other'] * 1e3:.0f} ms",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

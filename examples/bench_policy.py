@@ -24,8 +24,7 @@ from lerobot.policies.factory import make_pre_post_processors
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from factories import act_stats  # noqa: E402
-
-from lerobot_orpa.feedback import PERTURBED_ACTION, Feedback  # noqa: E402
+from lerobot_orpa.core.feedback import PERTURBED_ACTION, Feedback  # noqa: E402
 from lerobot_orpa.policies.act_orpa.configuration_act_orpa import ActOrpaConfig  # noqa: E402
 from lerobot_orpa.policies.act_orpa.modeling_act_orpa import ActOrpaPolicy  # noqa: E402
 from lerobot_orpa.policies.act_orpa.processor_act_orpa import make_act_orpa_pre_post_processors  # noqa: E402

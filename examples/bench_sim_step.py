@@ -1,6 +1,6 @@
 """Step cost: stock gym-aloha (3 cameras rendered per step) vs AlohaSim fast top 480x640 vs AlohaSim no cameras.
 
-    MUJOCO_GL=egl python examples/bench_sim_step.py --steps 50
+MUJOCO_GL=egl python examples/bench_sim_step.py --steps 50
 """
 
 import argparse
@@ -10,7 +10,8 @@ import gym_aloha  # noqa: F401  (registers gym_aloha/*)
 import gymnasium as gym
 import numpy as np
 
-from lerobot_orpa.sim import TRANSFER_CUBE, AlohaSim, sample_object_pose, scripted_trajectory
+from lerobot_orpa.core.tasks import TRANSFER_CUBE, sample_object_pose
+from lerobot_orpa.sim import AlohaSim, scripted_trajectory
 
 
 def per_step(step, n: int) -> float:
@@ -44,10 +45,14 @@ def main() -> None:
     fast = per_step(sim_step(AlohaSim(TRANSFER_CUBE, ("top",), 480, 640, "fast")), n)
     blind = per_step(sim_step(AlohaSim(TRANSFER_CUBE)), n)
     print(f"stock gym-aloha pixels (renders top+angle+front_close 480x640): {stock * 1e3:8.2f} ms/step")
-    print(f"AlohaSim fast, top 480x640:                                     {fast * 1e3:8.2f} ms/step "
-          f"({stock / fast:.1f}x faster)")
-    print(f"AlohaSim no cameras:                                            {blind * 1e3:8.2f} ms/step "
-          f"({stock / blind:.0f}x faster)")
+    print(
+        f"AlohaSim fast, top 480x640:                                     {fast * 1e3:8.2f} ms/step "
+        f"({stock / fast:.1f}x faster)"
+    )
+    print(
+        f"AlohaSim no cameras:                                            {blind * 1e3:8.2f} ms/step "
+        f"({stock / blind:.0f}x faster)"
+    )
 
 
 if __name__ == "__main__":

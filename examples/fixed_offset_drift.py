@@ -15,9 +15,10 @@ import math
 
 import numpy as np
 
+from lerobot_orpa.core.tasks import sample_object_pose
 from lerobot_orpa.kinematics import AlohaKinematics
 from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES, StreamShift
-from lerobot_orpa.sim import sample_object_pose, scripted_trajectory
+from lerobot_orpa.sim import scripted_trajectory
 
 TASK = "AlohaTransferCube-v0"
 

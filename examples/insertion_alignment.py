@@ -16,18 +16,22 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-from _policy import action, load
 
+from _policy import action, load
+from lerobot_orpa.core.tasks import INSERTION
 from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
 from lerobot_orpa.envs.failure import FailureConfig
-from lerobot_orpa.sim import INSERTION, AlohaSim, scripted_trajectory
+from lerobot_orpa.sim import AlohaSim, scripted_trajectory
 
 
 def _geometry(sim: AlohaSim) -> dict[str, np.ndarray]:
     state = sim.env_state()
     peg, socket = state[:3], state[7:10]
-    return {"peg in hand": peg - sim.gripper_pose("right")[0], "socket in hand": socket - sim.gripper_pose("left")[0],
-            "peg - socket": peg - socket}
+    return {
+        "peg in hand": peg - sim.gripper_pose("right")[0],
+        "socket in hand": socket - sim.gripper_pose("left")[0],
+        "peg - socket": peg - socket,
+    }
 
 
 def _closed(sim: AlohaSim) -> bool:
@@ -59,8 +63,10 @@ def main() -> None:
                 if closed[name] is None and 100 < t <= args.step and _closed(sim):  # after the descent
                     closed[name] = t
             if t == 140:
-                descended = {name: (sim.gripper_pose("right")[0] - sim.env_state()[:3]) * 1000
-                             for name, sim in (("policy", env._sim), ("demo", demo))}
+                descended = {
+                    name: (sim.gripper_pose("right")[0] - sim.env_state()[:3]) * 1000
+                    for name, sim in (("policy", env._sim), ("demo", demo))
+                }
             if t == args.step:
                 mine, ref = _geometry(env._sim), _geometry(demo)
                 at_step = {k: (mine[k] - ref[k]) * 1000 for k in mine}
@@ -68,11 +74,14 @@ def main() -> None:
             if done:
                 break
         rows.append((seed, best, at_step, descended, closed))
-        print(f"seed {seed}: max reward {best:.0f}; right grip - peg at step 140 "
-              f"{np.round(descended['policy'], 0).tolist()} "
-              f"(demo {np.round(descended['demo'], 0).tolist()}); "
-              f"right gripper closed at step {closed['policy']} (demo {closed['demo']}); " + "; ".join(
-            f"{k} {np.round(v, 1).tolist()}" for k, v in at_step.items()), flush=True)
+        print(
+            f"seed {seed}: max reward {best:.0f}; right grip - peg at step 140 "
+            f"{np.round(descended['policy'], 0).tolist()} "
+            f"(demo {np.round(descended['demo'], 0).tolist()}); "
+            f"right gripper closed at step {closed['policy']} (demo {closed['demo']}); "
+            + "; ".join(f"{k} {np.round(v, 1).tolist()}" for k, v in at_step.items()),
+            flush=True,
+        )
     for label, keep in (("inserted (4)", lambda r: r == 4), ("not inserted", lambda r: r < 4)):
         group = [r[2] for r in rows if keep(r[1])]
         if not group:
@@ -82,8 +91,10 @@ def main() -> None:
             print(f"   {k}: {np.round(np.median([np.abs(g[k]) for g in group], axis=0), 1).tolist()}")
     late = [r[4]["policy"] - r[4]["demo"] for r in rows if r[4]["policy"] and r[4]["demo"]]
     across = [abs(r[3]["policy"][1] - r[3]["demo"][1]) for r in rows]
-    print(f"right gripper closes {np.mean(late):.1f} steps after the demo's on average ({len(late)} episodes); "
-          f"its grip point is {np.mean(across):.1f} mm off the demo's across the peg (y) at step 140")
+    print(
+        f"right gripper closes {np.mean(late):.1f} steps after the demo's on average ({len(late)} episodes); "
+        f"its grip point is {np.mean(across):.1f} mm off the demo's across the peg (y) at step 140"
+    )
 
 
 if __name__ == "__main__":

@@ -14,9 +14,9 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-from _policy import add_fault_args, fault_env, load, until_spoken
 
-from lerobot_orpa.feedback import DIRECTIONS, ROTATIONS, Feedback
+from _policy import add_fault_args, fault_env, load, until_spoken
+from lerobot_orpa.core.feedback import DIRECTIONS, ROTATIONS, Feedback
 
 
 def main() -> None:
@@ -39,13 +39,17 @@ def main() -> None:
         kind, part, unit = ("turn", slice(3, 6), 1.0) if ep.direction in ROTATIONS else ("shift", slice(0, 3), 100.0)
         for name, v in (("full", full), ("named", named)):
             distances[(kind, name)].append(np.linalg.norm(v[part] - true[part]) * unit)
-        print(f"seed {seed}: {ep.arm} {ep.direction} {ep.magnitude * unit:.3f}, said {said.token} at step "
-              f"{env.operator.judge_step}: full {np.round(full[part] * unit, 3).tolist()}, named "
-              f"{np.round(named[part] * unit, 3).tolist()}")
+        print(
+            f"seed {seed}: {ep.arm} {ep.direction} {ep.magnitude * unit:.3f}, said {said.token} at step "
+            f"{env.operator.judge_step}: full {np.round(full[part] * unit, 3).tolist()}, named "
+            f"{np.round(named[part] * unit, 3).tolist()}"
+        )
     for (kind, name), d in distances.items():
         if d:
-            print(f"{kind}s, {name}: {np.mean(d):.3f} {'cm' if kind == 'shift' else 'rad'} from the fault on average "
-                  f"(median {np.median(d):.3f}, max {np.max(d):.3f}), {len(d)} episodes")
+            print(
+                f"{kind}s, {name}: {np.mean(d):.3f} {'cm' if kind == 'shift' else 'rad'} from the fault on average "
+                f"(median {np.median(d):.3f}, max {np.max(d):.3f}), {len(d)} episodes"
+            )
 
 
 if __name__ == "__main__":

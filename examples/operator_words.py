@@ -35,8 +35,10 @@ def main() -> None:
         if word != ep.direction:
             print(seed, key, f"{ep.magnitude:.3f}", f"moment {env.operator.judge_step}", "said", word)
     per_word = ", ".join(f"{k} {right[k]}/{n}" for k, n in sorted(total.items()))
-    print(f"sight_steps={args.sight_steps} lead_steps={args.lead_steps}: the fault's word in "
-          f"{sum(right.values())}/{args.episodes}; {per_word}")
+    print(
+        f"sight_steps={args.sight_steps} lead_steps={args.lead_steps}: the fault's word in "
+        f"{sum(right.values())}/{args.episodes}; {per_word}"
+    )
 
 
 if __name__ == "__main__":

@@ -31,10 +31,10 @@ import argparse
 from collections import Counter
 
 import numpy as np
-from _policy import action, add_fault_args, fault_env, load
 
+from _policy import action, add_fault_args, fault_env, load
+from lerobot_orpa.core.feedback import ROTATIONS
 from lerobot_orpa.envs.failure import ActionOffset
-from lerobot_orpa.feedback import ROTATIONS
 from lerobot_orpa.kinematics import AlohaKinematics
 from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES
 from lerobot_orpa.sim.scripted import scripted_trajectory
@@ -47,20 +47,30 @@ def main() -> None:
     parser.add_argument("--earlier", type=int, default=0, help="steps before the operator's moment")
     parser.add_argument("--scale", type=float, default=1.0, help="correction / fault")
     parser.add_argument("--n_action_steps", type=int, default=None, help="the policy's, unless given")
-    parser.add_argument("--takeover", action="store_true",
-                        help="the faulty arm replays the scripted demo (fault cancelled) instead of the policy")
-    parser.add_argument("--word_size", action="store_true",
-                        help="correct by the middle of the word's size range, not the fault's own size")
-    parser.add_argument("--said_size", action="store_true",
-                        help="correct by the continuous operator's vector, from when it speaks")
-    parser.add_argument("--cancel", action="store_true",
-                        help="command what the fault executes as the policy's action (no --scale)")
+    parser.add_argument(
+        "--takeover",
+        action="store_true",
+        help="the faulty arm replays the scripted demo (fault cancelled) instead of the policy",
+    )
+    parser.add_argument(
+        "--word_size",
+        action="store_true",
+        help="correct by the middle of the word's size range, not the fault's own size",
+    )
+    parser.add_argument(
+        "--said_size", action="store_true", help="correct by the continuous operator's vector, from when it speaks"
+    )
+    parser.add_argument(
+        "--cancel", action="store_true", help="command what the fault executes as the policy's action (no --scale)"
+    )
     args = parser.parse_args()
     if args.cancel and (args.word_size or args.said_size or args.scale != 1.0):
         parser.error("--cancel undoes the fault itself; drop --word_size, --said_size and --scale")
     if args.said_size and (args.word_size or args.takeover or args.earlier):
-        parser.error("--said_size corrects from when the operator speaks, by what it says; drop --word_size, "
-                     "--takeover and --earlier")
+        parser.error(
+            "--said_size corrects from when the operator speaks, by what it says; drop --word_size, "
+            "--takeover and --earlier"
+        )
 
     policy, pre, post = load(args.policy, args.n_action_steps)
     env = fault_env(args, mode="continuous") if args.said_size else fault_env(args)
@@ -97,10 +107,12 @@ def main() -> None:
         size = f"{ep.magnitude:.3f} rad" if ep.direction in ROTATIONS else f"{ep.magnitude * 100:.1f} cm"
         print(seed, ep.arm, ep.direction, size, "success" if success else "failure")
     total = sum(n for (_, s), n in counts.items() if s)
-    print(f"earlier={args.earlier} scale={args.scale} word_size={args.word_size} said_size={args.said_size} "
-          f"cancel={args.cancel}: "
-          f"{total}/{args.episodes}; "
-          + ", ".join(f"{arm} {counts[arm, True]}/{counts[arm, True] + counts[arm, False]}" for arm in ("left", "right")))
+    print(
+        f"earlier={args.earlier} scale={args.scale} word_size={args.word_size} said_size={args.said_size} "
+        f"cancel={args.cancel}: "
+        f"{total}/{args.episodes}; "
+        + ", ".join(f"{arm} {counts[arm, True]}/{counts[arm, True] + counts[arm, False]}" for arm in ("left", "right"))
+    )
 
 
 if __name__ == "__main__":

@@ -18,8 +18,8 @@ import argparse
 
 import numpy as np
 import torch
-from _policy import action, add_fault_args, fault_env, load
 
+from _policy import action, add_fault_args, fault_env, load
 from lerobot_orpa.kinematics import AlohaKinematics
 from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES, StreamShift
 
@@ -61,11 +61,15 @@ def main() -> None:
         size = f"{ep.magnitude:.3f} rad" if any(ep.offset[3:]) else f"{ep.magnitude * 100:.1f} cm"
         fault = np.round(ep.offset[:3] * 100, 1).tolist()
         turn = f", mean angle {angles[-1].mean():.3f} rad" if args.rotations and turns else ""
-        print(f"{seed} {ep.arm} {ep.direction} {size} (fault {fault} cm):"
-              f" mean error {np.round(errors.mean(0), 2).tolist()} cm, mean |error| {norms[-1].mean():.2f} cm"
-              f"{turn}")
-    print(f"mean |error| over {args.episodes} episodes: {np.concatenate(norms).mean():.2f} cm"
-          + (f", mean angle {np.concatenate(angles).mean():.3f} rad" if args.rotations else ""))
+        print(
+            f"{seed} {ep.arm} {ep.direction} {size} (fault {fault} cm):"
+            f" mean error {np.round(errors.mean(0), 2).tolist()} cm, mean |error| {norms[-1].mean():.2f} cm"
+            f"{turn}"
+        )
+    print(
+        f"mean |error| over {args.episodes} episodes: {np.concatenate(norms).mean():.2f} cm"
+        + (f", mean angle {np.concatenate(angles).mean():.3f} rad" if args.rotations else "")
+    )
 
 
 if __name__ == "__main__":

@@ -51,8 +51,10 @@ def main() -> None:
             batch_loss, info = policy.forward(pre(batch))
             loss += batch_loss.item()
             base += info["base_loss"]
-    print(f"{args.policy} on {train_cfg.dataset.root}: loss {loss / len(loader):.3g}, "
-          f"plain chunk {base / len(loader):.3g}, ratio {loss / base:.2%} ({args.frames} frames, seed {args.seed})")
+    print(
+        f"{args.policy} on {train_cfg.dataset.root}: loss {loss / len(loader):.3g}, "
+        f"plain chunk {base / len(loader):.3g}, ratio {loss / base:.2%} ({args.frames} frames, seed {args.seed})"
+    )
 
 
 if __name__ == "__main__":

@@ -15,8 +15,8 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-from _policy import action, load
 
+from _policy import action, load
 from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
 from lerobot_orpa.envs.failure import FailureConfig
 from lerobot_orpa.envs.operator import OperatorConfig
@@ -35,9 +35,11 @@ def main() -> None:
     args = parser.parse_args()
 
     policy, pre, post = load(args.policy)
-    env = AlohaOrpaGymEnv(failure=FailureConfig(condition=args.condition),
-                          operator=OperatorConfig(mode=args.mode, lead_steps=args.lead_steps,
-                                                            sight_steps=args.sight_steps), render_mode=None)
+    env = AlohaOrpaGymEnv(
+        failure=FailureConfig(condition=args.condition),
+        operator=OperatorConfig(mode=args.mode, lead_steps=args.lead_steps, sight_steps=args.sight_steps),
+        render_mode=None,
+    )
     for seed in (int(s) for s in args.seeds.split(",")):
         obs, _ = env.reset(seed=seed)
         policy.reset()
@@ -52,9 +54,11 @@ def main() -> None:
             if done:
                 break
         said = env.operator.feedback
-        print(f"seed {seed}: {ep.arm} arm {ep.direction} {ep.magnitude * 100:.1f} cm; judged at step "
-              f"{env.operator.judge_step}, said {said.token} {np.round(said.vector[:3] * 100, 1).tolist()} cm; "
-              f"max reward {max_reward:.0f}")
+        print(
+            f"seed {seed}: {ep.arm} arm {ep.direction} {ep.magnitude * 100:.1f} cm; judged at step "
+            f"{env.operator.judge_step}, said {said.token} {np.round(said.vector[:3] * 100, 1).tolist()} cm; "
+            f"max reward {max_reward:.0f}"
+        )
         print("   " + "  ".join(f"{t}: {np.round(e, 1).tolist()}" for t, e in trace.items()))
 
 

@@ -17,11 +17,12 @@ import numpy as np
 
 from lerobot_orpa.benchmark.config import METHODS, BenchmarkConfig
 from lerobot_orpa.benchmark.run import failure_config
+from lerobot_orpa.core.tasks import sample_object_pose
 from lerobot_orpa.envs.failure import draw_episode
 from lerobot_orpa.envs.operator import pose_error
 from lerobot_orpa.kinematics import AlohaKinematics
 from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES, StreamShift
-from lerobot_orpa.sim import sample_object_pose, scripted_trajectory
+from lerobot_orpa.sim import scripted_trajectory
 
 TASK = "AlohaTransferCube-v0"
 
@@ -41,8 +42,10 @@ def main() -> None:
             miss = pose_error(*kin.fk(corrected + fault.delta(corrected), ep.arm), *kin.fk(action, ep.arm))
             misses.append((np.linalg.norm(miss[:3]), np.linalg.norm(miss[3:])))
         pos, rot = np.max(misses, axis=0)
-        print(f"{seed} {ep.direction} {ep.magnitude:.3f} rad {ep.arm}: correction + fault miss the demo by "
-              f"up to {pos * 1000:.1f} mm, {rot:.3f} rad")
+        print(
+            f"{seed} {ep.direction} {ep.magnitude:.3f} rad {ep.arm}: correction + fault miss the demo by "
+            f"up to {pos * 1000:.1f} mm, {rot:.3f} rad"
+        )
 
     yaw = np.array([0, 0, 0, 0, 0, 0.3])
     shift = StreamShift(kin, "right", yaw)

@@ -34,9 +34,22 @@ def _temp_files_under_basetemp(tmp_path_factory):
 # The files that take longest under `make test` (measured there), longest first: the two minutes-long pipeline runs,
 # then from about 2.5 min down to 10 s. pytest-xdist hands whole files to its two workers in collection order, so
 # these go first and the short rest evens out the end: the workers finish together instead of one waiting.
-LONGEST_FIRST = ("test_pipeline_vision.py", "test_pipeline.py", "test_perturb.py", "test_act_orpa_e2e.py",
-                 "test_benchmark.py", "test_shards.py", "test_env.py", "test_staging.py", "test_policy_errors.py",
-                 "test_sim.py", "test_rollout.py", "test_sim_record.py", "test_record.py", "test_robot.py")
+LONGEST_FIRST = (
+    "test_pipeline_vision.py",
+    "test_pipeline.py",
+    "test_perturb.py",
+    "test_act_orpa_e2e.py",
+    "test_benchmark.py",
+    "test_shards.py",
+    "test_env.py",
+    "test_staging.py",
+    "test_policy_errors.py",
+    "test_sim.py",
+    "test_rollout.py",
+    "test_sim_record.py",
+    "test_record.py",
+    "test_robot.py",
+)
 
 
 def pytest_collection_modifyitems(items):

@@ -12,10 +12,14 @@ from lerobot.policies.act.configuration_act import ACTConfig
 from lerobot.policies.act.modeling_act import ACTPolicy
 from lerobot.policies.factory import make_pre_post_processors
 
-from lerobot_orpa.feedback import DATASET_FEATURES, PERTURBED_ACTION, Feedback
+from lerobot_orpa.core.feedback import DATASET_FEATURES, PERTURBED_ACTION, Feedback
 
 STATE_DIM = 14
 ENV_DIM = 7
+
+# The columns of a row of the benchmark's results.json (docs/benchmark.md).
+ROW_KEYS = {"task", "method", "feedback", "data_type", "condition", "magnitude", "tier", "n_episodes", "n_success",
+            "success_rate", "ci95", "seeds"}  # fmt: skip
 
 
 def act_stats(image_shape: tuple[int, int, int] | None = None, env_dim: int = ENV_DIM) -> dict:

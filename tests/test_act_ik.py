@@ -7,7 +7,6 @@ import mink
 import numpy as np
 import pytest
 import torch
-from factories import make_tiny_act
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from lerobot.configs import PreTrainedConfig
@@ -15,12 +14,15 @@ from lerobot.policies.act.modeling_act import ACTPolicy
 from lerobot.policies.factory import make_pre_post_processors
 
 import lerobot_policy_act_orpa  # noqa: F401
-from lerobot_orpa.feedback import DIRECTIONS, FEEDBACK_ARM, FEEDBACK_TOKEN, FEEDBACK_VECTOR, TOKEN_ID
+from factories import make_tiny_act
+from lerobot_orpa.core.feedback import DIRECTIONS, FEEDBACK_ARM, FEEDBACK_TOKEN, FEEDBACK_VECTOR, TOKEN_ID
+from lerobot_orpa.core.tasks import sample_object_pose
+from lerobot_orpa.errors import OutputExistsError
 from lerobot_orpa.kinematics import AlohaKinematics
 from lerobot_orpa.policies.act_ik.make_checkpoint import MakeCheckpointConfig, make_checkpoint
 from lerobot_orpa.policies.act_ik.modeling_act_ik import ActIkPolicy
 from lerobot_orpa.policies.frozen_base import PolicyConfigError
-from lerobot_orpa.sim import sample_object_pose, scripted_trajectory
+from lerobot_orpa.sim import scripted_trajectory
 
 
 @pytest.fixture(scope="module")
@@ -30,9 +32,13 @@ def checkpoints(tmp_path_factory):
     out = {"base": base}
     for mode in ("discrete", "continuous"):
         out[mode] = make_checkpoint(
-            MakeCheckpointConfig(base=str(base), out=str(root / mode), offset_size=0.02, rotation_size=0.1, feedback_mode=mode)
+            MakeCheckpointConfig(
+                base=str(base), out=str(root / mode), offset_size=0.02, rotation_size=0.1, feedback_mode=mode
+            )
         )
-    out["tracking"] = make_checkpoint(MakeCheckpointConfig(base=str(base), out=str(root / "tracking"), joint_offset="tracking"))
+    out["tracking"] = make_checkpoint(
+        MakeCheckpointConfig(base=str(base), out=str(root / "tracking"), joint_offset="tracking")
+    )
     return out
 
 
@@ -145,8 +151,10 @@ def test_no_feedback_or_good_is_bit_identical_to_the_base(checkpoints):
     base.reset()
     gen = torch.Generator().manual_seed(0)
     for t in range(8):
-        obs = {"observation.state": torch.randn(1, 14, generator=gen) * 0.1,
-               "observation.environment_state": torch.rand(1, 7, generator=gen) * 0.2}
+        obs = {
+            "observation.state": torch.randn(1, 14, generator=gen) * 0.1,
+            "observation.environment_state": torch.rand(1, 7, generator=gen) * 0.2,
+        }
         fb = {FEEDBACK_TOKEN: torch.tensor([[0.0 if t % 2 else 1.0]])}  # none / good
         with torch.no_grad():
             ours = policy.select_action(pre({**obs, **fb}))
@@ -181,15 +189,18 @@ def loaded(checkpoints) -> dict:
     seed=st.integers(0, 1000),
 )
 @example(mode="continuous", token=2, arm=0, vector=torch.tensor([1e20, 0, 0, 0, 0, 0]), seed=0)
-@example(mode="continuous", token=8, arm=2, vector=torch.tensor([0, -1e300, 0, 0, 0, 1e300], dtype=torch.float64),
-         seed=1)
+@example(
+    mode="continuous", token=8, arm=2, vector=torch.tensor([0, -1e300, 0, 0, 0, 1e300], dtype=torch.float64), seed=1
+)
 @example(mode="continuous", token=0, arm=1, vector=torch.tensor([0.01, 0, 0, 0, 0, 0]), seed=2)
 def test_any_finite_feedback_gives_finite_actions(loaded, mode, token, arm, vector, seed):
     """The vector is clipped to feedback.VECTOR_LIMIT before the IK; token none is the base's own action."""
     policy, pre = loaded[mode]
     gen = torch.Generator().manual_seed(seed)
-    obs = {"observation.state": torch.randn(14, generator=gen) * 0.1,
-           "observation.environment_state": torch.rand(7, generator=gen) * 0.2}
+    obs = {
+        "observation.state": torch.randn(14, generator=gen) * 0.1,
+        "observation.environment_state": torch.rand(7, generator=gen) * 0.2,
+    }
     fb = {FEEDBACK_TOKEN: torch.tensor([token]), FEEDBACK_VECTOR: vector, FEEDBACK_ARM: torch.tensor([arm])}
     policy.reset()
     plain = policy.select_action(pre(obs))
@@ -220,24 +231,31 @@ def test_make_checkpoint_writes_act_ik_and_refuses_to_overwrite(checkpoints, tmp
     assert set(config.input_features) == {"observation.state", "observation.environment_state"}
     (tmp_path / "taken").mkdir()
     (tmp_path / "taken" / "file").write_text("x")
-    with pytest.raises(FileExistsError, match="--out"):
+    with pytest.raises(OutputExistsError, match="--out"):
         make_checkpoint(MakeCheckpointConfig(base=str(checkpoints["base"]), out=str(tmp_path / "taken")))
     with pytest.raises(PolicyConfigError, match="policy.feedback_mode"):
-        make_checkpoint(MakeCheckpointConfig(base=str(checkpoints["base"]), out=str(tmp_path / "x"), feedback_mode="loud"))
+        make_checkpoint(
+            MakeCheckpointConfig(base=str(checkpoints["base"]), out=str(tmp_path / "x"), feedback_mode="loud")
+        )
     with pytest.raises(PolicyConfigError, match="policy.joint_offset"):
-        make_checkpoint(MakeCheckpointConfig(base=str(checkpoints["base"]), out=str(tmp_path / "x"), joint_offset="often"))
+        make_checkpoint(
+            MakeCheckpointConfig(base=str(checkpoints["base"]), out=str(tmp_path / "x"), joint_offset="often")
+        )
     assert not (tmp_path / "x").exists() and [p.name for p in tmp_path.iterdir()] == ["taken"]
 
 
-def test_the_documented_make_checkpoint_command_writes_a_loadable_checkpoint(checkpoints, tmp_path, monkeypatch, capsys):
+def test_the_documented_make_checkpoint_command_writes_a_loadable_checkpoint(
+    checkpoints, tmp_path, monkeypatch, capsys
+):
     """The command's entry point and parser in this process (the pipeline's act_ik stages run the command)."""
     import sys
 
     from lerobot_orpa.policies.act_ik.make_checkpoint import main
 
     out = tmp_path / "ik"
-    monkeypatch.setattr(sys, "argv", ["make_checkpoint", f"--base={checkpoints['base']}", f"--out={out}",
-                                      "--feedback_mode=continuous"])
+    monkeypatch.setattr(
+        sys, "argv", ["make_checkpoint", f"--base={checkpoints['base']}", f"--out={out}", "--feedback_mode=continuous"]
+    )
     main()
     assert f"act_ik checkpoint written to {out}" in capsys.readouterr().out
     config = PreTrainedConfig.from_pretrained(out)

@@ -13,19 +13,20 @@ from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.policies.act.modeling_act import ACTPolicy
 from lerobot.policies.factory import make_pre_post_processors
 
-from factories import ENV_DIM, STATE_DIM, make_tiny_act
-from lerobot_orpa.feedback import (
+from factories import ENV_DIM, STATE_DIM, act_stats, make_tiny_act
+from lerobot_orpa.core.feedback import (
     FEEDBACK_ARM,
     FEEDBACK_TOKEN,
     FEEDBACK_VECTOR,
+    PERTURBED_ACTION,
     TOKEN_ID,
     Feedback,
     FeedbackError,
 )
 from lerobot_orpa.policies.act_orpa.configuration_act_orpa import ActOrpaConfig
-from lerobot_orpa.policies.act_orpa.modeling_act_orpa import ActOrpaPolicy, read_feedback
+from lerobot_orpa.policies.act_orpa.modeling_act_orpa import RELATIVE_FLOOR_RAD, ActOrpaPolicy
 from lerobot_orpa.policies.act_orpa.processor_act_orpa import make_act_orpa_pre_post_processors
-from lerobot_orpa.policies.frozen_base import BasePolicyError, PolicyConfigError, act_config_from_dict
+from lerobot_orpa.policies.frozen_base import BasePolicyError, PolicyConfigError, act_config_from_dict, read_feedback
 
 
 def orpa_config(base, **kw) -> ActOrpaConfig:
@@ -150,8 +151,8 @@ def test_a_base_that_ensembles_its_chunks_is_followed_step_by_step(ensembling_ba
 
 
 def test_n_action_steps_above_one_on_an_ensembling_base_names_the_flag(ensembling_base):
-    with pytest.raises(ValueError, match=r"policy.n_action_steps=5.*temporal_ensemble_coeff"):
-        ActOrpaPolicy(orpa_config(ensembling_base, n_action_steps=5))
+    with pytest.raises(PolicyConfigError, match=r"policy.n_action_steps=5.*temporal_ensemble_coeff"):
+        orpa_config(ensembling_base, n_action_steps=5)
 
 
 def test_base_stays_frozen_and_in_eval_mode_under_train(orpa):
@@ -193,10 +194,12 @@ def clamped(base):
     seed=st.integers(0, 1000),
 )
 @example(token=2, arm=1, vector=torch.tensor([1e20, 0, 0, 0, 0, 0]), head_scale=1.0, seed=0)
-@example(token=8, arm=0, vector=torch.tensor([-1e300, 1e300, 0, 0, 0, 1e300], dtype=torch.float64), head_scale=50.0,
-         seed=1)
-def test_any_finite_feedback_gives_finite_actions_within_the_residual_clamp(clamped, token, arm, vector, head_scale,
-                                                                            seed):
+@example(
+    token=8, arm=0, vector=torch.tensor([-1e300, 1e300, 0, 0, 0, 1e300], dtype=torch.float64), head_scale=50.0, seed=1
+)
+def test_any_finite_feedback_gives_finite_actions_within_the_residual_clamp(
+    clamped, token, arm, vector, head_scale, seed
+):
     """The vector is clipped to feedback.VECTOR_LIMIT before the encoder, so no size, however large, overflows it;
     token none is the base's own action whatever the vector says."""
     policy, pre, post = clamped
@@ -313,7 +316,7 @@ def test_dataset_dimensions_that_differ_from_the_base_are_refused(base, key):
     features[key] = PolicyFeature(features[key].type, (7,))
     cfg.input_features = {k: v for k, v in features.items() if v.type is not FeatureType.ACTION}
     cfg.output_features = {k: v for k, v in features.items() if v.type is FeatureType.ACTION}
-    with pytest.raises(ValueError, match=f"'{key}' has shape \\(7,\\).*\\(14,\\)"):
+    with pytest.raises(PolicyConfigError, match=f"'{key}' has shape \\(7,\\).*\\(14,\\)"):
         ActOrpaPolicy(cfg)
 
 
@@ -332,7 +335,10 @@ def test_dataset_dimensions_that_differ_from_the_base_are_refused(base, key):
             {FEEDBACK_TOKEN: torch.tensor([[2]]), FEEDBACK_VECTOR: torch.tensor([[float("inf")] * 6])},
             "NaN or inf",
         ),
-        ({FEEDBACK_TOKEN: torch.tensor([[2]]), FEEDBACK_VECTOR: torch.zeros(1, 3)}, "shape \\(1, 3\\); give \\(1, 6\\)"),
+        (
+            {FEEDBACK_TOKEN: torch.tensor([[2]]), FEEDBACK_VECTOR: torch.zeros(1, 3)},
+            "shape \\(1, 3\\); give \\(1, 6\\)",
+        ),
     ],
 )
 def test_bad_feedback_is_a_clear_error(orpa, fb, match):
@@ -358,7 +364,9 @@ def test_config_rejects_an_impossible_head_count(base):
 
 @pytest.mark.parametrize("steps", [3, 0])
 def test_config_rejects_chunk_tokens_that_do_not_divide_the_bases_chunk(base, steps):
-    with pytest.raises(PolicyConfigError, match=f"chunk_steps_per_token={steps} does not divide the base's chunk_size 10"):
+    with pytest.raises(
+        PolicyConfigError, match=f"chunk_steps_per_token={steps} does not divide the base's chunk_size 10"
+    ):
         ActOrpaConfig(base_policy_path=str(base), chunk_steps_per_token=steps, device="cpu")
 
 
@@ -381,10 +389,6 @@ def test_vision_tier_reuses_the_base_backbone(tmp_path):
 
 
 def test_dataset_mode_normalizes_the_recorded_chunk_like_the_base_action(base):
-    from factories import act_stats
-
-    from lerobot_orpa.feedback import PERTURBED_ACTION
-
     cfg = orpa_config(base, base_chunk_source="dataset")
     pre, _ = make_act_orpa_pre_post_processors(cfg)
     chunk = torch.randn(10, STATE_DIM)
@@ -395,15 +399,15 @@ def test_dataset_mode_normalizes_the_recorded_chunk_like_the_base_action(base):
 
 @pytest.mark.parametrize("loss", ["mse", "l1"])
 def test_the_loss_is_in_joint_units_and_follows_the_flag(base, loss):
-    from lerobot_orpa.feedback import PERTURBED_ACTION
-
     cfg = orpa_config(base, base_chunk_source="dataset", loss=loss)
     policy = ActOrpaPolicy(cfg)  # an untrained updater: zero residual, so the loss is the recorded chunk's
     pre, _ = make_act_orpa_pre_post_processors(cfg)
     gen = torch.Generator().manual_seed(3)
     chunk, target = torch.randn(10, STATE_DIM, generator=gen), torch.randn(10, STATE_DIM, generator=gen)
-    frame = with_feedback({**observations(1)[0], PERTURBED_ACTION: chunk[None], "action": target[None]},
-                          Feedback.directional("too_left", 0.02))
+    frame = with_feedback(
+        {**observations(1)[0], PERTURBED_ACTION: chunk[None], "action": target[None]},
+        Feedback.directional("too_left", 0.02),
+    )
     batch = pre(frame)
     batch["action_is_pad"] = torch.zeros(1, 10, dtype=torch.bool)
     value, info = policy.forward(batch)
@@ -414,9 +418,6 @@ def test_the_loss_is_in_joint_units_and_follows_the_flag(base, loss):
 
 
 def test_relative_weighting_counts_every_sample_as_the_share_of_its_perturbation_left(base):
-    from lerobot_orpa.feedback import PERTURBED_ACTION
-    from lerobot_orpa.policies.act_orpa.modeling_act_orpa import RELATIVE_FLOOR_RAD
-
     cfg = orpa_config(base, base_chunk_source="dataset", loss="l1", loss_weighting="relative")
     policy = ActOrpaPolicy(cfg)  # zero residual: every sample has all of its perturbation left
     pre, _ = make_act_orpa_pre_post_processors(cfg)
@@ -426,8 +427,13 @@ def test_relative_weighting_counts_every_sample_as_the_share_of_its_perturbation
     sizes = torch.tensor([1.0, 0.01 * RELATIVE_FLOOR_RAD, 30.0])  # a turn-sized, a sub-floor and a huge shift
     chunk = target + shift * sizes[:, None, None]
     obs = observations(3)
-    frames = [with_feedback({**obs[i], PERTURBED_ACTION: chunk[i][None], "action": target[i][None]},
-                            Feedback.directional("too_left", 0.02)) for i in range(3)]
+    frames = [
+        with_feedback(
+            {**obs[i], PERTURBED_ACTION: chunk[i][None], "action": target[i][None]},
+            Feedback.directional("too_left", 0.02),
+        )
+        for i in range(3)
+    ]
     batch = pre({k: torch.cat([f[k] if f[k].ndim > 1 else f[k][None] for f in frames]) for k in frames[0]})
     batch["action_is_pad"] = torch.zeros(3, 10, dtype=torch.bool)
     value, info = policy.forward(batch)
@@ -446,15 +452,22 @@ def test_an_unknown_loss_names_the_flag(base):
 
 
 def test_size_noise_moves_only_the_said_components_and_only_in_training(base):
-    from lerobot_orpa.feedback import PERTURBED_ACTION
-
     cfg = orpa_config(base, base_chunk_source="dataset", feedback_mode="continuous", feedback_size_noise=[0.01, 0.1])
     policy = ActOrpaPolicy(cfg)
     pre, _ = make_act_orpa_pre_post_processors(cfg)
     said = [Feedback.directional("too_left", 0.02), Feedback.directional("too_cw", 0.2)]
     n = 400
-    frames = [with_feedback({**observations(1)[0], PERTURBED_ACTION: torch.zeros(1, 10, STATE_DIM),
-                             "action": torch.zeros(1, 10, STATE_DIM)}, said[i % 2]) for i in range(n)]
+    frames = [
+        with_feedback(
+            {
+                **observations(1)[0],
+                PERTURBED_ACTION: torch.zeros(1, 10, STATE_DIM),
+                "action": torch.zeros(1, 10, STATE_DIM),
+            },
+            said[i % 2],
+        )
+        for i in range(n)
+    ]
     batch = pre({k: torch.cat([f[k] if f[k].ndim > 1 else f[k][None] for f in frames]) for k in frames[0]})
     batch["action_is_pad"] = torch.zeros(n, 10, dtype=torch.bool)
     seen = []

@@ -16,8 +16,11 @@ from lerobot.policies.factory import make_pre_post_processors
 from safetensors.torch import load_file
 
 from factories import ENV_DIM, STATE_DIM, dataset_features, feedback_frame, make_tiny_act, toy_offsets, write_dataset
-from lerobot_orpa.feedback import PERTURBED_ACTION
+from lerobot_orpa.core.feedback import PERTURBED_ACTION
+from lerobot_orpa.policies.act_orpa.configuration_act_orpa import ActOrpaConfig
 from lerobot_orpa.policies.act_orpa.modeling_act_orpa import ActOrpaPolicy
+from lerobot_orpa.policies.act_orpa.processor_act_orpa import make_act_orpa_pre_post_processors
+from lerobot_orpa.policies.frozen_base import act_config_from_dict
 
 pytestmark = pytest.mark.slow
 
@@ -128,10 +131,6 @@ def test_training_learns_each_tokens_offset_and_keeps_the_base_intact(tmp_path, 
 def test_lerobot_eval_runs_an_orpa_checkpoint_on_the_stock_aloha_env_like_its_base(tmp_path):
     """Vision tier, stock gym-aloha (no feedback in its observations): ORPA must act exactly as its base."""
     base = make_tiny_act(tmp_path / "act", chunk_size=CHUNK, image_shape=(3, 480, 640), env_dim=0)
-    from lerobot_orpa.policies.act_orpa.configuration_act_orpa import ActOrpaConfig
-    from lerobot_orpa.policies.act_orpa.processor_act_orpa import make_act_orpa_pre_post_processors
-    from lerobot_orpa.policies.frozen_base import act_config_from_dict
-
     cfg = ActOrpaConfig(base_policy_path=str(base), device="cpu")
     base_cfg = act_config_from_dict(cfg.base_config)
     cfg.input_features, cfg.output_features = dict(base_cfg.input_features), dict(base_cfg.output_features)

@@ -12,29 +12,47 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from factories import make_tiny_act
+from lerobot.envs import make_env, make_env_pre_post_processors
+from lerobot.scripts.lerobot_eval import eval_policy
 from safetensors.torch import load_file, save_file
 
+from factories import ROW_KEYS, make_tiny_act
 from lerobot_orpa.benchmark.config import METHODS, BenchmarkConfig, TaskCheckpoints
 from lerobot_orpa.benchmark.report import method_label
+from lerobot_orpa.benchmark.run import (
+    MethodCheckpointError,
+    _append_cell,
+    _done_cells,
+    directions_for,
+    env_config,
+    load_method,
+    read_method_config,
+    run_benchmark,
+)
 from lerobot_orpa.benchmark.stats import binned_rates, wilson_interval
-from lerobot_orpa.envs.failure import FailureConfig, draw_episode
-from lerobot_orpa.feedback import ROTATIONS
+from lerobot_orpa.core.feedback import ROTATIONS
+from lerobot_orpa.core.tasks import sample_object_pose
+from lerobot_orpa.envs import aloha_orpa
+from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
+from lerobot_orpa.envs.failure import ActionOffset, FailureConfig, draw_episode
+from lerobot_orpa.envs.operator import OperatorConfig, SimulatedOperator
+from lerobot_orpa.errors import ConfigError
+from lerobot_orpa.kinematics import AlohaKinematics
+from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES
+from lerobot_orpa.policies.act_ik.make_checkpoint import MakeCheckpointConfig, make_checkpoint
+from lerobot_orpa.policies.act_orpa.configuration_act_orpa import ActOrpaConfig
+from lerobot_orpa.policies.act_orpa.modeling_act_orpa import ActOrpaPolicy
+from lerobot_orpa.policies.act_orpa.processor_act_orpa import make_act_orpa_pre_post_processors
+from lerobot_orpa.policies.frozen_base import act_config_from_dict
+from lerobot_orpa.scripts.benchmark import main
+from lerobot_orpa.shard import ShardConfig
+from lerobot_orpa.sim import scripted_trajectory
 
 BIN = Path(sys.executable).parent
 TASKS = {"AlohaTransferCube-v0": 7, "AlohaInsertion-v0": 14}
-ROW_KEYS = {"task", "method", "feedback", "data_type", "condition", "magnitude", "tier", "n_episodes", "n_success",
-            "success_rate", "ci95", "seeds"}
 
 
 def make_orpa(base: Path, out: Path, mode: str) -> Path:
-    from lerobot_orpa.policies.act_orpa.configuration_act_orpa import ActOrpaConfig
-    from lerobot_orpa.policies.act_orpa.modeling_act_orpa import ActOrpaPolicy
-    from lerobot_orpa.policies.act_orpa.processor_act_orpa import (
-        make_act_orpa_pre_post_processors,
-    )
-    from lerobot_orpa.policies.frozen_base import act_config_from_dict
-
     cfg = ActOrpaConfig(base_policy_path=str(base), device="cpu", feedback_mode=mode)
     base_cfg = act_config_from_dict(cfg.base_config)
     cfg.input_features, cfg.output_features = dict(base_cfg.input_features), dict(base_cfg.output_features)
@@ -51,11 +69,6 @@ def make_orpa(base: Path, out: Path, mode: str) -> Path:
 @pytest.fixture(scope="module")
 def checkpoints(tmp_path_factory) -> dict[str, dict[str, str]]:
     """Per task: every method's tiny checkpoint (ACT chunk 10; act_orpa; act_ik via its make_checkpoint)."""
-    from lerobot_orpa.policies.act_ik.make_checkpoint import (
-        MakeCheckpointConfig,
-        make_checkpoint,
-    )
-
     root = tmp_path_factory.mktemp("ckpt")
     out = {}
     for task, env_dim in TASKS.items():
@@ -65,8 +78,9 @@ def checkpoints(tmp_path_factory) -> dict[str, dict[str, str]]:
         for key in ("orpa_discrete", "orpa_continuous", "orpa_rot_discrete", "orpa_rot_continuous"):
             ck[key] = make_orpa(act, d / key, METHODS[key].feedback)
         for key in ("ik_discrete", "ik_continuous"):
-            ck[key] = make_checkpoint(MakeCheckpointConfig(base=str(act), out=str(d / key),
-                                                           feedback_mode=METHODS[key].feedback))
+            ck[key] = make_checkpoint(
+                MakeCheckpointConfig(base=str(act), out=str(d / key), feedback_mode=METHODS[key].feedback)
+            )
         out[task] = {k: str(v) for k, v in ck.items()}
     return out
 
@@ -75,15 +89,19 @@ def benchmark(config: dict, tmp: Path, *flags: str) -> subprocess.CompletedProce
     path = tmp / "bench.json"
     path.write_text(json.dumps(config))
     env = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl"}
-    return subprocess.run([str(BIN / "lerobot-orpa-benchmark"), f"--config_path={path}", *flags],
-                          check=False, env=env, capture_output=True, text=True, timeout=900)
+    return subprocess.run(
+        [str(BIN / "lerobot-orpa-benchmark"), f"--config_path={path}", *flags],
+        check=False,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
 
 
 def benchmark_in_process(tmp: Path, *flags: str) -> None:
     """lerobot-orpa-benchmark's own entry point and parser in this process, on the config benchmark() wrote (the
     command itself runs in subprocess above); a refused run raises SystemExit with the message it prints."""
-    from lerobot_orpa.scripts.benchmark import main
-
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(sys, "argv", ["lerobot-orpa-benchmark", f"--config_path={tmp / 'bench.json'}", *flags])
         main()
@@ -110,8 +128,6 @@ def test_magnitude_bins_count_each_episode_once():
 
 
 def test_only_translation_rotation_methods_get_rotation_words():
-    from lerobot_orpa.benchmark.run import directions_for
-
     cfg = BenchmarkConfig()
     for method in METHODS.values():
         for condition in ("action_offset", "object_shift"):
@@ -124,19 +140,25 @@ def test_only_translation_rotation_methods_get_rotation_words():
 
 
 def test_rotation_words_draw_radians_from_their_own_range():
-    cfg = FailureConfig(condition="action_offset", directions=["too_left", *ROTATIONS], magnitude_min=0.02,
-                        magnitude_max=0.03, rotation_magnitude_min=0.15, rotation_magnitude_max=0.3)
+    cfg = FailureConfig(
+        condition="action_offset",
+        directions=["too_left", *ROTATIONS],
+        magnitude_min=0.02,
+        magnitude_max=0.03,
+        rotation_magnitude_min=0.15,
+        rotation_magnitude_max=0.3,
+    )
     eps = [draw_episode(cfg, "AlohaTransferCube-v0", s) for s in range(100_000, 100_040)]
-    rot = [e.magnitude for e in eps if e.direction in ROTATIONS]
-    trans = [e.magnitude for e in eps if e.direction == "too_left"]
+    rot = [e.fault.size for e in eps if e.fault.word in ROTATIONS]
+    trans = [e.fault.size for e in eps if e.fault.word == "too_left"]
     assert rot and trans and all(0.15 <= m <= 0.3 for m in rot) and all(0.02 <= m <= 0.03 for m in trans)
-    assert draw_episode(cfg, "AlohaTransferCube-v0", 7).magnitude == draw_episode(cfg, "AlohaTransferCube-v0", 7).magnitude
+    task = "AlohaTransferCube-v0"
+    assert draw_episode(cfg, task, 7).fault.size == draw_episode(cfg, task, 7).fault.size
 
 
 @pytest.mark.parametrize(
     ("changes", "flag"),
     [
-        ({"tasks": []}, "--tasks"),
         ({"tasks": [TaskCheckpoints("AlohaTransferCube-v0", {"orpa": "x"})]}, "tasks\\[0\\].checkpoints"),
         ({"tasks": [TaskCheckpoints("Pusht-v0")]}, "tasks\\[0\\].task"),
         ({"conditions": ["wind"]}, "--conditions"),
@@ -144,14 +166,28 @@ def test_rotation_words_draw_radians_from_their_own_range():
         ({"tier": "lidar"}, "--tier"),
         ({"directions": ["too_cw"]}, "--directions"),
         ({"magnitude_min": 0.05, "magnitude_max": 0.01}, "--magnitude_min"),
+        ({"n_episodes": 2, "batch_size": 1, "shard": ShardConfig(0, 3)}, "--shard.count=3 is more than the 2 batches"),
     ],
 )
 def test_bad_config_names_the_flag(changes, flag):
-    cfg = BenchmarkConfig(tasks=[TaskCheckpoints("AlohaTransferCube-v0", {"act": "x"})])
-    for name, value in changes.items():
-        setattr(cfg, name, value)
-    with pytest.raises(ValueError, match=flag):
-        cfg.validate()
+    with pytest.raises(ConfigError, match=flag):
+        BenchmarkConfig(**{"tasks": [TaskCheckpoints("AlohaTransferCube-v0", {"act": "x"})], **changes})
+
+
+def test_a_run_without_tasks_is_refused_before_it_makes_its_folder(tmp_path):
+    """No tasks is a valid config (the settings every cell shares), but nothing to run."""
+    with pytest.raises(ConfigError, match="--tasks is empty"):
+        run_benchmark(BenchmarkConfig(output_dir=str(tmp_path / "out")))
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_command_prints_a_bad_setting_with_its_flag(tmp_path, capsys):
+    """Through lerobot's parser (draccus builds the config): the check's own message, not draccus's."""
+    (tmp_path / "bench.json").write_text(json.dumps({"tasks": [{"checkpoints": {"act": "x"}}], "seed": 7}))
+    with pytest.raises(SystemExit) as refused:
+        benchmark_in_process(tmp_path)
+    assert refused.value.code == 1
+    assert "--seed=7: eval seeds must not overlap the demos' training seeds" in capsys.readouterr().err
 
 
 def test_quick_preset_keeps_explicit_values():
@@ -161,9 +197,6 @@ def test_quick_preset_keeps_explicit_values():
 
 
 def test_reference_plans_are_kept_on_disk_and_reused(tmp_path, monkeypatch):
-    from lerobot_orpa.envs import aloha_orpa
-    from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
-
     failure = {"condition": "action_offset", "directions": ["too_left"], "arm": "right"}
     env = AlohaOrpaGymEnv(failure=failure, render_mode=None, reference_cache_dir=str(tmp_path))
     env.reset(seed=100_000)
@@ -186,22 +219,19 @@ def test_reference_plans_are_kept_on_disk_and_reused(tmp_path, monkeypatch):
 
 def test_without_feedback_every_method_takes_acts_actions(checkpoints, tmp_path):
     """Through lerobot's eval_policy on `none`: ORPA and IK roll out bit-identical actions to plain ACT."""
-    from lerobot.envs import make_env, make_env_pre_post_processors
-    from lerobot.scripts.lerobot_eval import eval_policy
-
-    from lerobot_orpa.benchmark.run import env_config, load_method
-
     cfg = BenchmarkConfig(quick=True)
     task = "AlohaTransferCube-v0"
     actions = {}
     for key in ("act", "orpa_discrete", "ik_continuous"):
         env_cfg = env_config(cfg, task, "none", METHODS[key], None, tmp_path / "cache")
         env_cfg.episode_length = 30
-        policy, pre, post, _ = load_method(checkpoints[task][key], key, METHODS[key], "cpu", env_cfg)
+        policy_cfg = read_method_config(checkpoints[task][key], key, METHODS[key])
+        policy, pre, post = load_method(checkpoints[task][key], policy_cfg, "cpu", env_cfg)
         env = make_env(env_cfg, n_envs=2)["aloha_orpa"][0]
         env_pre, env_post = make_env_pre_post_processors(env_cfg, policy.config)
-        info = eval_policy(env, policy, env_pre, env_post, pre, post, n_episodes=2, return_episode_data=True,
-                           start_seed=100_000)
+        info = eval_policy(
+            env, policy, env_pre, env_post, pre, post, n_episodes=2, return_episode_data=True, start_seed=100_000
+        )
         env.close()
         actions[key] = info["episodes"]["action"]
     assert actions["act"].abs().sum() > 0
@@ -221,12 +251,13 @@ def test_quick_benchmark_writes_every_cell(checkpoints, tmp_path):
     rows = results["rows"]
     conditions = ("none", "action_offset", "perception_offset", "object_shift")
     cells = {(r["task"], method_label(r), r["condition"]) for r in rows}
-    labels = {method_label({"method": m.name, "feedback": m.feedback, "data_type": m.data_type})
-              for m in METHODS.values()}
+    labels = {
+        method_label({"method": m.name, "feedback": m.feedback, "data_type": m.data_type}) for m in METHODS.values()
+    }
     assert cells == {(t, lab, c) for t in TASKS for lab in labels for c in conditions}
     assert len(rows) == len(cells)
     for r in rows:
-        assert ROW_KEYS <= set(r)
+        assert set(r) >= ROW_KEYS
         assert 0 <= r["n_success"] <= r["n_episodes"] == 2
         assert r["success_rate"] == r["n_success"] / r["n_episodes"]
         assert r["ci95"] == pytest.approx(list(wilson_interval(r["n_success"], r["n_episodes"])))
@@ -255,8 +286,15 @@ def test_missing_checkpoints_are_skipped_and_videos_kept(checkpoints, tmp_path):
     act = tmp_path / "act"  # a copy: retrained below
     shutil.copytree(checkpoints[task]["act"], act)
     config = {"tasks": [{"task": task, "checkpoints": {"act": str(act)}}], "conditions": ["action_offset"]}
-    proc = benchmark(config, tmp_path, "--quick=true", "--n_episodes=1", "--batch_size=1",
-                     "--max_episodes_rendered=1", f"--output_dir={tmp_path / 'out'}")
+    proc = benchmark(
+        config,
+        tmp_path,
+        "--quick=true",
+        "--n_episodes=1",
+        "--batch_size=1",
+        "--max_episodes_rendered=1",
+        f"--output_dir={tmp_path / 'out'}",
+    )
     assert proc.returncode == 0, proc.stderr[-4000:]
     rows = json.loads((tmp_path / "out" / "results.json").read_text())["rows"]
     assert {(r["method"], r["condition"]) for r in rows} == {("ACT", "none"), ("ACT", "action_offset")}
@@ -265,8 +303,13 @@ def test_missing_checkpoints_are_skipped_and_videos_kept(checkpoints, tmp_path):
     assert "skipped: orpa_discrete on AlohaTransferCube-v0 (no checkpoint given)" in proc.stdout
     videos = sorted((tmp_path / "out" / "videos").rglob("*.mp4"))
     assert len(videos) == 2 and all(v.stat().st_size > 0 for v in videos)
-    flags = ("--quick=true", "--n_episodes=1", "--batch_size=1", "--max_episodes_rendered=1",
-             f"--output_dir={tmp_path / 'out'}")
+    flags = (
+        "--quick=true",
+        "--n_episodes=1",
+        "--batch_size=1",
+        "--max_episodes_rendered=1",
+        f"--output_dir={tmp_path / 'out'}",
+    )
     with pytest.raises(SystemExit) as again:
         benchmark_in_process(tmp_path, *flags)
     assert "--output_dir" in str(again.value.code)
@@ -288,8 +331,6 @@ def test_missing_checkpoints_are_skipped_and_videos_kept(checkpoints, tmp_path):
 def test_operator_names_the_largest_error_it_has_a_word_for():
     """A gripper rolled more than it is off (no roll word in the vocabulary) still gets a word, not a crash;
     the roll is in what it sees (`full`), not in what it names."""
-    from lerobot_orpa.envs.operator import OperatorConfig, SimulatedOperator
-
     op = SimulatedOperator(OperatorConfig(mode="continuous", vector="full"))
     reference = np.tile([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0], (26, 1))
     op.reset("right", reference, 25, np.random.default_rng(0))
@@ -299,11 +340,6 @@ def test_operator_names_the_largest_error_it_has_a_word_for():
 
 
 def test_action_offset_reusing_its_correction_stays_within_the_ik_tolerance():
-    from lerobot_orpa.envs.failure import ActionOffset
-    from lerobot_orpa.kinematics import AlohaKinematics
-    from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES
-    from lerobot_orpa.sim import sample_object_pose, scripted_trajectory
-
     task = "AlohaTransferCube-v0"
     actions = scripted_trajectory(task, sample_object_pose(task, np.random.default_rng(100_000)))[:200]
     kin = AlohaKinematics(*SHIFT_TOLERANCES)
@@ -327,35 +363,49 @@ def test_action_offset_reusing_its_correction_stays_within_the_ik_tolerance():
 
 
 def test_a_missing_checkpoint_stops_the_run_before_any_cell_is_evaluated(checkpoints, tmp_path):
-    from lerobot_orpa.benchmark.run import run_benchmark
-
     task = "AlohaTransferCube-v0"
     cfg = BenchmarkConfig(
         tasks=[TaskCheckpoints(task, {"act": checkpoints[task]["act"], "orpa_discrete": str(tmp_path / "typo")})],
-        conditions=["action_offset"], quick=True, output_dir=str(tmp_path / "out"),
+        conditions=["action_offset"],
+        quick=True,
+        output_dir=str(tmp_path / "out"),
     )
-    with pytest.raises(FileNotFoundError, match=r"checkpoints\.orpa_discrete=.*typo lacks \['config.json'"):
+    with pytest.raises(MethodCheckpointError, match=r"checkpoints\.orpa_discrete=.*typo is no folder"):
         run_benchmark(cfg)
     assert not (tmp_path / "out" / "cells.jsonl").exists()  # ACT's cells, first in the plan, never ran
 
 
-def test_a_corrupted_checkpoint_config_is_named_before_any_cell_is_evaluated(checkpoints, tmp_path):
-    from lerobot_orpa.benchmark.run import run_benchmark
-
+@pytest.mark.parametrize(
+    ("file", "damage", "says"),
+    [
+        ("config.json", "corrupt", "{file} is not readable JSON"),
+        ("model.safetensors", "truncate", "{file} is truncated or not a safetensors file"),
+        ("policy_postprocessor.json", "remove", "lacks \\['policy_postprocessor.json'\\]"),
+    ],
+)
+def test_a_damaged_checkpoint_is_named_before_any_cell_is_evaluated(checkpoints, tmp_path, file, damage, says):
     task = "AlohaTransferCube-v0"
     broken = tmp_path / "orpa"
     shutil.copytree(checkpoints[task]["orpa_discrete"], broken)
-    (broken / "config.json").write_text('{"type": "act_orpa", "feedback_mo')
-    cfg = BenchmarkConfig(tasks=[TaskCheckpoints(task, {"act": checkpoints[task]["act"], "orpa_discrete": str(broken)})],
-                          conditions=["action_offset"], quick=True, output_dir=str(tmp_path / "out"))
-    with pytest.raises(ValueError, match=rf"checkpoints\.orpa_discrete: {broken / 'config.json'} is not a readable"):
+    if damage == "corrupt":
+        (broken / file).write_text('{"type": "act_orpa", "feedback_mo')
+    elif damage == "truncate":
+        (broken / file).write_bytes((broken / file).read_bytes()[:100])
+    else:
+        (broken / file).unlink()
+    cfg = BenchmarkConfig(
+        tasks=[TaskCheckpoints(task, {"act": checkpoints[task]["act"], "orpa_discrete": str(broken)})],
+        conditions=["action_offset"],
+        quick=True,
+        output_dir=str(tmp_path / "out"),
+    )
+    says = says.format(file=broken / file)
+    with pytest.raises(MethodCheckpointError, match=rf"checkpoints\.orpa_discrete={broken}.* {says}"):
         run_benchmark(cfg)
     assert not (tmp_path / "out" / "cells.jsonl").exists()
 
 
 def test_a_torn_last_cell_record_does_not_swallow_the_next_one(tmp_path):
-    from lerobot_orpa.benchmark.run import _append_cell, _done_cells
-
     log = tmp_path / "cells.jsonl"
     first = {"fingerprint": "a", "row": {}, "episodes": [], "timing": {}}
     log.write_text(json.dumps(first) + "\n" + '{"fingerprint": "b", "ro')  # killed mid-write

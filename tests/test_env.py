@@ -16,13 +16,14 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import lerobot_policy_act_orpa  # noqa: F401  (registers the env)
+from lerobot_orpa.core.feedback import DIRECTIONS, ROTATIONS, TOKEN_ID, TRANSLATIONS
+from lerobot_orpa.core.tasks import SAMPLING_RANGES
 from lerobot_orpa.envs import AlohaOrpaEnv
 from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
 from lerobot_orpa.envs.failure import FailureConfig, draw_episode
 from lerobot_orpa.envs.operator import OperatorConfig, pose_error
-from lerobot_orpa.feedback import DIRECTIONS, ROTATIONS, TOKEN_ID, TRANSLATIONS
+from lerobot_orpa.errors import OrpaError
 from lerobot_orpa.sim import scripted_trajectory
-from lerobot_orpa.sim.tasks import _RANGES
 
 TRANSFER, INSERTION = "AlohaTransferCube-v0", "AlohaInsertion-v0"
 SMALL = {"observation_height": 48, "observation_width": 64}
@@ -57,13 +58,16 @@ def test_check_env_passes(condition, task, obs_type):
 def test_same_seed_same_episode_and_object_shared_across_conditions():
     cfg = FailureConfig(condition="action_offset", directions=list(TRANSLATIONS), arm="any", seed=3)
     a, b = draw_episode(cfg, INSERTION, 11), draw_episode(cfg, INSERTION, 11)
-    assert (a.direction, a.magnitude, a.arm) == (b.direction, b.magnitude, b.arm)
+    assert a.fault == b.fault
     np.testing.assert_array_equal(a.object_pose, b.object_pose)
-    drawn = {(e.direction, round(e.magnitude, 6), e.arm) for e in (draw_episode(cfg, INSERTION, s) for s in range(20))}
+    drawn = {
+        (e.fault.word, round(e.fault.size, 6), e.fault.arm)
+        for e in (draw_episode(cfg, INSERTION, s) for s in range(20))
+    }
     assert len(drawn) > 10  # parameters vary with the seed
     none = draw_episode(FailureConfig(), INSERTION, 11)
     np.testing.assert_array_equal(none.object_pose, a.object_pose)  # paired across conditions
-    assert 0.02 <= a.magnitude <= 0.03
+    assert 0.02 <= a.fault.size <= 0.03
 
     env1, env2 = make("perception_offset", directions=["too_far"]), make("perception_offset", directions=["too_far"])
     o1, _ = env1.reset(seed=4)
@@ -77,7 +81,9 @@ def test_same_seed_same_episode_and_object_shared_across_conditions():
 
 
 def test_perception_offset_displaces_only_the_observation():
-    env = make("perception_offset", task=INSERTION, directions=["too_left"], arm="left", magnitude_min=0.03, magnitude_max=0.03)
+    env = make(
+        "perception_offset", task=INSERTION, directions=["too_left"], arm="left", magnitude_min=0.03, magnitude_max=0.03
+    )
     obs, _ = env.reset(seed=2)
     true = env._sim.env_state()
     np.testing.assert_allclose(obs["environment_state"][7:10] - true[7:10], [-0.03, 0, 0], atol=1e-12)  # socket
@@ -88,28 +94,28 @@ def test_perception_offset_displaces_only_the_observation():
 @pytest.mark.parametrize("direction", ["too_left", "too_right", "too_far", "too_close"])
 def test_object_shift_starts_outside_the_demo_range(direction):
     ep = draw_episode(FailureConfig(condition="object_shift", directions=[direction], arm="right"), INSERTION, 5)
-    (x_lo, x_hi), (y_lo, y_hi), _ = _RANGES["peg"]
+    (x_lo, x_hi), (y_lo, y_hi), _ = SAMPLING_RANGES["peg"]
     x, y = ep.object_pose[:2]
     axis, sign = int(np.flatnonzero(DIRECTIONS[direction][:3])[0]), DIRECTIONS[direction][:3].sum()
     edge = {(0, 1): x_hi, (0, -1): x_lo, (1, 1): y_hi, (1, -1): y_lo}[axis, sign]
-    assert (x, y)[axis] == pytest.approx(edge + sign * ep.magnitude)
+    assert (x, y)[axis] == pytest.approx(edge + sign * ep.fault.size)
     assert not (x_lo <= x <= x_hi and y_lo <= y <= y_hi)
 
 
 def test_bad_configs_name_the_flag():
-    with pytest.raises(ValueError, match="env.failure.condition"):
+    with pytest.raises(OrpaError, match="env.failure.condition"):
         FailureConfig(condition="sideways")
-    with pytest.raises(ValueError, match="env.failure.directions"):
+    with pytest.raises(OrpaError, match="env.failure.directions"):
         FailureConfig(directions=["too_sideways"])
-    with pytest.raises(ValueError, match="env.failure.directions"):
+    with pytest.raises(OrpaError, match="env.failure.directions"):
         FailureConfig(condition="object_shift", directions=["too_high"])
-    with pytest.raises(ValueError, match="magnitude_min"):
+    with pytest.raises(OrpaError, match="magnitude_min"):
         FailureConfig(magnitude_min=0.05, magnitude_max=0.01)
-    with pytest.raises(ValueError, match="env.operator.mode"):
+    with pytest.raises(OrpaError, match="env.operator.mode"):
         OperatorConfig(mode="telepathic")
-    with pytest.raises(ValueError, match="obs_type=state"):
+    with pytest.raises(OrpaError, match="obs_type=state"):
         AlohaOrpaEnv(obs_type="pixels_agent_pos", failure=FailureConfig(condition="perception_offset"))
-    with pytest.raises(ValueError, match="env.task"):
+    with pytest.raises(OrpaError, match="env.task"):
         AlohaOrpaEnv(task="AlohaJuggle-v0")
 
 
@@ -135,8 +141,9 @@ def test_operator_names_the_injected_direction_and_stays_silent_without_failure(
     assert _run_scripted(env, seed=1, steps=160) == []  # `none`: silent
     for word in (*TRANSLATIONS, *ROTATIONS):
         size = 0.15 if word in ROTATIONS else 0.025
-        env.failure = FailureConfig(condition="action_offset", directions=[word], arm="right",
-                                    magnitude_min=size, magnitude_max=size)
+        env.failure = FailureConfig(
+            condition="action_offset", directions=[word], arm="right", magnitude_min=size, magnitude_max=size
+        )
         changes = _run_scripted(env, seed=1, steps=env.operator.judge_step + 4 if judge else 160)
         judge = env.operator.judge_step
         assert len(changes) == 1, (word, changes)
@@ -161,8 +168,9 @@ def test_the_faults_undo_runs_the_arm_where_the_command_alone_would():
     runs = {}
     for rule in ("undo", "subtract"):
         clean = make("none")
-        faulty = make("action_offset", directions=["too_cw"], arm="right", rotation_magnitude_min=0.2,
-                      rotation_magnitude_max=0.2)
+        faulty = make(
+            "action_offset", directions=["too_cw"], arm="right", rotation_magnitude_min=0.2, rotation_magnitude_max=0.2
+        )
         clean.reset(seed=3)
         faulty.reset(seed=3)
         for t, a in enumerate(actions[:60]):
@@ -254,14 +262,15 @@ def test_continuous_operator_gives_the_word_with_its_size_or_the_whole_error(vec
         fb = op.observe(t, np.array([-0.02, 0.006, -0.008]), reference[0, 3:])
     assert fb.token == "too_left" and fb.arm == 1
     np.testing.assert_allclose(fb.vector, [*expected, 0, 0, 0], atol=1e-7)
-    with pytest.raises(ValueError, match="env.operator.vector"):
+    with pytest.raises(OrpaError, match="env.operator.vector"):
         OperatorConfig(vector="loud")
 
 
 def test_a_physics_blow_up_ends_the_episode_as_a_failure():
     """MuJoCo's PhysicsError ends that episode (a failure, on its last valid observation), not the run."""
-    env = make("action_offset", directions=["too_cw"], arm="right", rotation_magnitude_min=0.15,
-               rotation_magnitude_max=0.3)
+    env = make(
+        "action_offset", directions=["too_cw"], arm="right", rotation_magnitude_min=0.15, rotation_magnitude_max=0.3
+    )
     obs, _ = env.reset(seed=3)
     action = scripted_trajectory(TRANSFER, env.episode.object_pose)[0]
     obs, *_ = env.step(action)
@@ -290,7 +299,9 @@ def test_make_policy_from_the_env_features():
     from lerobot.policies.act.configuration_act import ACTConfig
     from lerobot.policies.factory import make_policy
 
-    policy = make_policy(ACTConfig(device="cpu", pretrained_backbone_weights=None), env_cfg=AlohaOrpaEnv(task=INSERTION))
+    policy = make_policy(
+        ACTConfig(device="cpu", pretrained_backbone_weights=None), env_cfg=AlohaOrpaEnv(task=INSERTION)
+    )
     assert policy.config.input_features["observation.environment_state"].shape == (14,)
     assert policy.config.input_features["observation.state"].shape == (14,)
     assert AlohaOrpaEnv(obs_type="pixels_agent_pos").features["pixels/top"].shape == (480, 640, 3)
@@ -316,11 +327,26 @@ SPY = textwrap.dedent(
 @pytest.fixture(scope="module")
 def act_ik_checkpoint(tmp_path_factory):
     from factories import make_tiny_act
-
     from lerobot_orpa.policies.act_ik.make_checkpoint import MakeCheckpointConfig, make_checkpoint
 
     root = tmp_path_factory.mktemp("ckpt")
     return make_checkpoint(MakeCheckpointConfig(base=str(make_tiny_act(root / "act")), out=str(root / "act_ik")))
+
+
+@pytest.mark.parametrize(
+    ("flag", "message"),
+    [
+        ("--env.failure.condition=sideways", "env.failure.condition='sideways'; use one of"),
+        ("--env.operator.mode=loud", "env.operator.mode='loud'; use one of"),
+        ("--env.task=AlohaJuggle-v0", "--env.task='AlohaJuggle-v0' is an unknown task"),
+    ],
+)
+def test_lerobot_eval_prints_a_bad_env_flag_and_its_fix(tmp_path, flag, message):
+    lerobot_eval = Path(sys.executable).parent / "lerobot-eval"
+    cmd = [str(lerobot_eval), "--policy.type=act", "--env.type=aloha_orpa", flag, f"--output_dir={tmp_path / 'eval'}"]
+    out = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, "HF_HUB_OFFLINE": "1"}, timeout=300)
+    assert f"error: {message}" in out.stderr + out.stdout
+    assert "Traceback" not in out.stderr and not (tmp_path / "eval").exists()
 
 
 @pytest.mark.slow
@@ -329,12 +355,26 @@ def test_feedback_reaches_select_action_through_lerobot_eval(act_ik_checkpoint, 
     spy, log = tmp_path / "spy.py", tmp_path / "batches.jsonl"
     spy.write_text(SPY)
     cmd = [
-        sys.executable, str(spy), str(log), f"--policy.path={act_ik_checkpoint}", "--policy.device=cpu",
-        "--env.type=aloha_orpa", f"--env.task={TRANSFER}", "--env.failure.condition=action_offset",
-        "--env.failure.directions=[too_left]", "--env.failure.magnitude_min=0.02", "--env.failure.magnitude_max=0.03",
-        "--env.failure.arm=right", "--env.failure.seed=0", "--env.operator.mode=discrete",
-        "--env.episode_length=115", "--env.observation_height=32", "--env.observation_width=48",
-        "--eval.n_episodes=2", "--eval.batch_size=2", f"--eval.use_async_envs={use_async}",
+        sys.executable,
+        str(spy),
+        str(log),
+        f"--policy.path={act_ik_checkpoint}",
+        "--policy.device=cpu",
+        "--env.type=aloha_orpa",
+        f"--env.task={TRANSFER}",
+        "--env.failure.condition=action_offset",
+        "--env.failure.directions=[too_left]",
+        "--env.failure.magnitude_min=0.02",
+        "--env.failure.magnitude_max=0.03",
+        "--env.failure.arm=right",
+        "--env.failure.seed=0",
+        "--env.operator.mode=discrete",
+        "--env.episode_length=115",
+        "--env.observation_height=32",
+        "--env.observation_width=48",
+        "--eval.n_episodes=2",
+        "--eval.batch_size=2",
+        f"--eval.use_async_envs={use_async}",
         f"--output_dir={tmp_path / 'eval'}",
     ]
     env = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl"}
@@ -352,7 +392,7 @@ def test_feedback_reaches_select_action_through_lerobot_eval(act_ik_checkpoint, 
     assert (spoken != 0).all() and (arms[-1] == 2).all()
     first = (tokens != 0).argmax(axis=0)
     for e in range(2):
-        assert (tokens[first[e]:, e] == spoken[e]).all() and (tokens[: first[e], e] == 0).all()
+        assert (tokens[first[e] :, e] == spoken[e]).all() and (tokens[: first[e], e] == 0).all()
     assert np.array(batches[-1]["observation.feedback.vector"]).shape == (2, 6)
 
 

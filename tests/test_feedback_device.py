@@ -10,9 +10,11 @@ import time
 import numpy as np
 import pytest
 
+from lerobot_orpa.core.feedback import DIRECTIONS, NO_FEEDBACK, VOCAB
 from lerobot_orpa.devices import (
     KEYMAP,
     RECORDING_KEYS,
+    EventError,
     FeedbackDevice,
     KeyFeedback,
     MagnitudeSteps,
@@ -21,10 +23,10 @@ from lerobot_orpa.devices import (
     make_feedback_device,
     parse_events,
 )
+from lerobot_orpa.devices.events import EventsFileError
 from lerobot_orpa.devices.scripted import ScriptedFeedbackDevice
 from lerobot_orpa.devices.socket_device import SocketFeedbackDevice
 from lerobot_orpa.errors import ConfigError
-from lerobot_orpa.feedback import DIRECTIONS, NO_FEEDBACK, VOCAB
 
 STEPS = MagnitudeSteps(translation_step=0.01, rotation_step=0.05, max_steps=4, shift_steps=3)
 
@@ -114,13 +116,28 @@ def test_scripted_events_apply_at_their_step_and_episode(tmp_path):
     ],
 )
 def test_bad_events_name_the_line_and_the_fix(line, message):
-    with pytest.raises(ValueError, match=message.replace("(", r"\(").replace("[", r"\[")):
+    with pytest.raises(EventError, match=message.replace("(", r"\(").replace("[", r"\[")):
         parse_events(line, "events.jsonl", STEPS)
 
 
 def test_missing_events_file_names_the_flag(tmp_path):
-    with pytest.raises(FileNotFoundError, match="--feedback.path"):
+    with pytest.raises(EventsFileError, match="--feedback.path"):
         make_feedback_device(ScriptedFeedbackDeviceConfig(path=str(tmp_path / "nope.jsonl")))
+
+
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        ({"path": ""}, "--feedback.path is empty"),
+        ({"path": "events.jsonl", "translation_step": 0.0}, "--feedback.translation_step"),
+        ({"path": "events.jsonl", "max_steps": 4, "shift_steps": 5}, "--feedback.shift_steps <= --feedback.max_steps"),
+    ],
+)
+def test_bad_device_flags_are_refused_as_the_config_is_built(kw, match):
+    with pytest.raises(ConfigError, match=match):
+        ScriptedFeedbackDeviceConfig(**kw)
+    with pytest.raises(ConfigError, match="--feedback.port=70000"):
+        SocketFeedbackDeviceConfig(port=70000)
 
 
 DEEP = "[" * 100_000 + "]" * 100_000
@@ -159,7 +176,7 @@ def test_a_bad_line_in_an_events_file_is_refused_when_the_file_is_read_naming_fi
 ):
     path = tmp_path / "events.jsonl"
     path.write_text('{"step": 0, "key": "a"}\n' + line + "\n")
-    with pytest.raises(ValueError) as error:
+    with pytest.raises(EventError) as error:
         make_feedback_device(ScriptedFeedbackDeviceConfig(path=str(path)))
     assert str(error.value).startswith(f"{path}:2: ")
     assert message in str(error.value)
@@ -168,28 +185,30 @@ def test_a_bad_line_in_an_events_file_is_refused_when_the_file_is_read_naming_fi
 def test_an_events_file_that_is_not_utf8_names_the_line(tmp_path):
     path = tmp_path / "events.jsonl"
     path.write_bytes(b'{"step": 0, "key": "a"}\n{"step": 1, "key": "\xff"}\n')
-    with pytest.raises(ValueError, match=f"^{path}:2: not UTF-8 text"):
+    with pytest.raises(EventError, match=f"^{path}:2: not UTF-8 text"):
         make_feedback_device(ScriptedFeedbackDeviceConfig(path=str(path)))
 
 
 def test_a_bad_event_in_a_json_list_names_its_index(tmp_path):
     path = tmp_path / "events.json"
     path.write_text('[{"step": 0, "key": "a"},\n {"t": NaN, "key": "a"}]')
-    with pytest.raises(ValueError, match=rf"^{path}\[1\]: `t` must be a finite number, got nan"):
+    with pytest.raises(EventError, match=rf"^{path}\[1\]: `t` must be a finite number, got nan"):
         make_feedback_device(ScriptedFeedbackDeviceConfig(path=str(path)))
 
 
 def test_good_events_pass_the_checks(tmp_path):
     events = parse_events(
-        "\n".join([
-            '{"step": 0, "key": "A"}',  # Shift+a
-            '{"step": 1, "key": "n"}',  # lerobot's next-episode key
-            '{"step": 2, "key": "backspace"}',
-            '{"step": 3, "key": "2"}',
-            '{"t": 0.5, "token": "too_left", "vector": [-0.01, 0.02, 0, 0, 0, 0.1]}',  # left is its dx
-            '{"step": 4, "token": "tilted_up", "magnitude": 0.1, "arm": 1}',
-            '{"step": 5, "token": "good", "vector": [0.001, 0, 0, 0, 0, 0]}',
-        ]),
+        "\n".join(
+            [
+                '{"step": 0, "key": "A"}',  # Shift+a
+                '{"step": 1, "key": "n"}',  # lerobot's next-episode key
+                '{"step": 2, "key": "backspace"}',
+                '{"step": 3, "key": "2"}',
+                '{"t": 0.5, "token": "too_left", "vector": [-0.01, 0.02, 0, 0, 0, 0.1]}',  # left is its dx
+                '{"step": 4, "token": "tilted_up", "magnitude": 0.1, "arm": 1}',
+                '{"step": 5, "token": "good", "vector": [0.001, 0, 0, 0, 0, 0]}',
+            ]
+        ),
         "events.jsonl",
         STEPS,
     )
@@ -247,10 +266,12 @@ def test_the_socket_reader_survives_any_bytes_and_names_the_peer_and_line(caplog
             peer = "{}:{}".format(*client.getsockname())
             client.sendall(
                 b'{"key": "\xff\xfe"}\n'
-                + DEEP.encode() + b"\n"
+                + DEEP.encode()
+                + b"\n"
                 + b'{"key": "z"}\n'
                 + b'{"token": "too_far", "magnitude": NaN}\n'
-                + json.dumps({"token": "too_high", "magnitude": 0.03}).encode() + b"\n"
+                + json.dumps({"token": "too_high", "magnitude": 0.03}).encode()
+                + b"\n"
             )
             feedback = _wait_for(device, "too_high")
             np.testing.assert_allclose(feedback.vector, DIRECTIONS["too_high"] * 0.03, atol=1e-7)

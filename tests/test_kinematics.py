@@ -142,7 +142,8 @@ def test_bad_input_names_the_value(kin, call, match):
 
 
 def test_agrees_with_sim_gripper_pose(kin):
-    from lerobot_orpa.sim import AlohaSim, sample_object_pose
+    from lerobot_orpa.core.tasks import sample_object_pose
+    from lerobot_orpa.sim import AlohaSim
 
     rng = np.random.default_rng(0)
     sim = AlohaSim("AlohaTransferCube-v0")
@@ -171,21 +172,21 @@ def test_a_turn_follows_one_wrist_branch_and_its_opposite_undoes_it():
 
     failure = failure_config(BenchmarkConfig(), "action_offset", METHODS["orpa_rot_discrete"])
     ep = draw_episode(failure, "AlohaTransferCube-v0", 100009)  # the T+R benchmark cell's draw
-    assert (ep.direction, ep.arm, round(ep.magnitude, 3)) == ("too_ccw", "right", 0.223)
+    assert (ep.fault.word, ep.fault.arm, round(ep.fault.size, 3)) == ("too_ccw", "right", 0.223)
     kin = AlohaKinematics(*SHIFT_TOLERANCES)
     demo = scripted_trajectory("AlohaTransferCube-v0", ep.object_pose)
-    fault, correction = StreamShift(kin, ep.arm, ep.offset), StreamShift(kin, ep.arm, -ep.offset)
+    fault, correction = StreamShift(kin, ep.fault.arm, ep.offset), StreamShift(kin, ep.fault.arm, -ep.offset)
     targets, deltas, misses = [], [], []
     for action in demo:
         corrected = action + correction.delta(action)
         deltas.append(fault.delta(corrected).copy())
         targets.append(fault.target)
-        miss = pose_error(*kin.fk(corrected + deltas[-1], ep.arm), *kin.fk(action, ep.arm))
+        miss = pose_error(*kin.fk(corrected + deltas[-1], ep.fault.arm), *kin.fk(action, ep.fault.arm))
         misses.append((np.linalg.norm(miss[:3]), np.linalg.norm(miss[3:])))
     assert np.abs(np.diff(targets, axis=0)).max() < 0.5  # one branch: no 3 rad flips
     assert np.abs(np.diff(deltas, axis=0)).max() <= StreamShift.MAX_RATE_RAD + 1e-9
     misses = np.array(misses)
     assert misses[:, 0].max() < 0.01 and misses[:, 1].max() < 0.05  # within the solver's tolerances
     # corrective data shifts a demo the same way, solved at every frame
-    change = kin.offset_trajectory(demo, ep.arm, ep.offset) - demo
+    change = kin.offset_trajectory(demo, ep.fault.arm, ep.offset) - demo
     assert np.abs(np.diff(change, axis=0)).max() <= StreamShift.MAX_RATE_RAD + 1e-9

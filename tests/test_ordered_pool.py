@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from lerobot_orpa.scripts.ordered_pool import ordered_map
+from lerobot_orpa.parallel import ordered_map
 
 
 @pytest.mark.parametrize("num_workers", [0, 2])
@@ -37,8 +37,10 @@ def test_workers_die_with_a_killed_parent(tmp_path):
     """A SIGKILLed consumer takes its busy worker along, and multiprocessing's resource tracker exits after."""
     fifo = tmp_path / "fifo"
     os.mkfifo(fifo)
-    code = ("import pathlib; from lerobot_orpa.scripts.ordered_pool import ordered_map; "
-            f"list(ordered_map(pathlib.Path.read_bytes, [pathlib.Path({str(fifo)!r})], num_workers=1))")
+    code = (
+        "import pathlib; from lerobot_orpa.parallel import ordered_map; "
+        f"list(ordered_map(pathlib.Path.read_bytes, [pathlib.Path({str(fifo)!r})], num_workers=1))"
+    )
     parent = subprocess.Popen([sys.executable, "-c", code])
     writer, family = None, []
     try:

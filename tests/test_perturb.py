@@ -12,9 +12,8 @@ import pytest
 import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-from lerobot_orpa.data.execution import Job, run
-from lerobot_orpa.data.perturbation import EpisodeSpec, sample_specs
-from lerobot_orpa.feedback import (
+from lerobot_orpa.core.fault import Fault
+from lerobot_orpa.core.feedback import (
     ARM_ID,
     DIRECTIONS,
     FEEDBACK_ARM,
@@ -27,9 +26,16 @@ from lerobot_orpa.feedback import (
     TRANSLATIONS,
     token_for_error,
 )
-from lerobot_orpa.kinematics import AlohaKinematics
-from lerobot_orpa.scripts.perturb import PerturbConfig, SourceConfig, perturb
-from lerobot_orpa.sim import PHASES, TRANSFER_CUBE, AlohaSim, sample_object_pose, scripted_trajectory
+from lerobot_orpa.core.tasks import PHASES, TRANSFER_CUBE, TaskError, sample_object_pose
+from lerobot_orpa.data.execution import Job, run
+from lerobot_orpa.data.generate import PerturbConfig, SourceConfig, perturb
+from lerobot_orpa.data.perturbation import EpisodeSpec, sample_specs
+from lerobot_orpa.data.source import SourceError
+from lerobot_orpa.data.staging import OverlapError, PushError
+from lerobot_orpa.errors import ConfigError, OutputExistsError
+from lerobot_orpa.kinematics import AlohaKinematics, KinematicsError
+from lerobot_orpa.shard import ShardConfig, ShardError
+from lerobot_orpa.sim import AlohaSim, scripted_trajectory
 
 TASK = TRANSFER_CUBE
 GRASP = dict(PHASES[TASK])["grasp"]
@@ -47,7 +53,9 @@ def make_demo(root, n_episodes=1, images=None, action_dim=14, state=True, env_st
         features["observation.environment_state"] = {"dtype": "float32", "shape": (7,), "names": None}
     if images:
         features["observation.images.top"] = {
-            "dtype": "video", "shape": (*images, 3), "names": ["height", "width", "channels"]
+            "dtype": "video",
+            "shape": (*images, 3),
+            "names": ["height", "width", "channels"],
         }
     ds = LeRobotDataset.create("test/demo", 50, features, root=root, use_videos=True)
     records = []
@@ -104,8 +112,19 @@ def kin():
 def corrective(demo, tmp_path_factory):
     """resim, 3 episodes of one demo: one `good`, two `too_left`, perception-failure env state."""
     root = tmp_path_factory.mktemp("out") / "corrective"
-    perturb(cfg_for(demo, root, directions=["too_left"], episodes_per_demo=3, good_fraction=1 / 3,
-                    magnitude_min=0.02, magnitude_max=0.04, perceived_env_state=True, seed=0))
+    perturb(
+        cfg_for(
+            demo,
+            root,
+            directions=["too_left"],
+            episodes_per_demo=3,
+            good_fraction=1 / 3,
+            magnitude_min=0.02,
+            magnitude_max=0.04,
+            perceived_env_state=True,
+            seed=0,
+        )
+    )
     return root
 
 
@@ -133,7 +152,7 @@ def test_word_moves_gripper_that_way_at_grasp(demo, kin, mode, replan, arm, word
     pose = sample_object_pose(TASK, np.random.default_rng(0))
     reference = LeRobotDataset("test/demo", root=demo).hf_dataset.with_format("numpy")["action"]
     reference = np.asarray(reference, dtype=np.float64)
-    spec = EpisodeSpec(0, 0, word, MAG, arm, "start", 0, seed=0, mode=mode)
+    spec = EpisodeSpec(0, 0, Fault(word, MAG, arm), "start", 0, seed=0, mode=mode)
     execution = run(Job(spec, TASK, reference, pose, replan=replan))
     rel = REPLANNED_REL if replan else 0.05
     assert_moved_as_word(grip_delta(kin, execution.perturbed, reference, arm, GRASP), word, MAG, rel)
@@ -158,20 +177,23 @@ def test_corrective_dataset_labels_and_alignment(corrective, demo, kin):
             np.testing.assert_array_equal(perturbed, src["action"])
             continue
         assert (tokens == TOKEN_ID["too_left"]).all()
-        np.testing.assert_allclose(col[FEEDBACK_VECTOR][frames], np.tile(DIRECTIONS["too_left"] * rec["magnitude"], (400, 1)),
-                                   rtol=1e-6)
+        np.testing.assert_allclose(
+            col[FEEDBACK_VECTOR][frames], np.tile(DIRECTIONS["too_left"] * rec["magnitude"], (400, 1)), rtol=1e-6
+        )
         assert (col[FEEDBACK_ARM][frames].reshape(-1) == ARM_ID[rec["arm"]]).all()
         assert 0.02 <= rec["magnitude"] <= 0.04 and rec["start_step"] == 0
-        assert_moved_as_word(grip_delta(kin, perturbed, src["action"], rec["arm"], GRASP), "too_left", rec["magnitude"],
-                             REPLANNED_REL)
+        assert_moved_as_word(
+            grip_delta(kin, perturbed, src["action"], rec["arm"], GRASP), "too_left", rec["magnitude"], REPLANNED_REL
+        )
         # Re-simulating perturbed[t] reproduces the stored states: it is the action executed at t. The stored
         # environment_state is the perceived (displaced) cube: true position + offset.
         sim = AlohaSim(TASK)
         sim.reset(np.array(rec["object_pose"]))
         for t in range(400):
             np.testing.assert_allclose(col["observation.state"][frames][t], sim.qpos(), atol=1e-5)
-            np.testing.assert_allclose(col["observation.environment_state"][frames][t][:3],
-                                       sim.env_state()[:3] + rec["offset"][:3], atol=1e-5)
+            np.testing.assert_allclose(
+                col["observation.environment_state"][frames][t][:3], sim.env_state()[:3] + rec["offset"][:3], atol=1e-5
+            )
             sim.step(perturbed[t])
 
 
@@ -205,13 +227,23 @@ def test_kinematic_mode_copies_observations_and_is_deterministic(demo, kin, tmp_
         frames = ca["episode_index"] == rec["episode_index"]
         np.testing.assert_array_equal(ca["observation.state"][frames], src["observation.state"])
         np.testing.assert_array_equal(ca["observation.environment_state"][frames], src["observation.environment_state"])
-        assert_moved_as_word(grip_delta(kin, ca[PERTURBED_ACTION][frames], src["action"], rec["arm"], GRASP),
-                             rec["word"], rec["magnitude"])
+        assert_moved_as_word(
+            grip_delta(kin, ca[PERTURBED_ACTION][frames], src["action"], rec["arm"], GRASP),
+            rec["word"],
+            rec["magnitude"],
+        )
 
 
 def test_action_only_fraction_mixes_demo_observations_into_a_resim_dataset(demo, kin, tmp_path):
-    kw = dict(episodes_per_demo=4, good_fraction=0.25, seed=2, directions=["too_left"], magnitude_min=0.03,
-              magnitude_max=0.03, arm="right")
+    kw = dict(
+        episodes_per_demo=4,
+        good_fraction=0.25,
+        seed=2,
+        directions=["too_left"],
+        magnitude_min=0.03,
+        magnitude_max=0.03,
+        arm="right",
+    )
     plain = records(perturb(cfg_for(demo, tmp_path / "plain", **kw)))
     root = perturb(cfg_for(demo, tmp_path / "mixed", action_only_fraction=2 / 3, **kw))
     mixed = records(root)
@@ -231,8 +263,9 @@ def test_action_only_fraction_mixes_demo_observations_into_a_resim_dataset(demo,
         if rec["word"] != "good":
             if rec["mode"] == "resim":  # the offset arm's own observations, off the demo's
                 assert np.abs(state - src["observation.state"]).max() > 0.01
-            assert_moved_as_word(grip_delta(kin, col[PERTURBED_ACTION][frames], src["action"], "right", GRASP),
-                                 "too_left", 0.03)
+            assert_moved_as_word(
+                grip_delta(kin, col[PERTURBED_ACTION][frames], src["action"], "right", GRASP), "too_left", 0.03
+            )
 
 
 def test_execution_fraction_puts_the_error_in_the_execution_not_the_chunk(demo, kin, tmp_path):
@@ -240,8 +273,16 @@ def test_execution_fraction_puts_the_error_in_the_execution_not_the_chunk(demo, 
     the command that, run through the same shift, puts the grip point back on the demo's."""
     from lerobot_orpa.kinematics.shift import StreamShift
 
-    kw = dict(episodes_per_demo=2, good_fraction=0.5, seed=2, directions=["too_left"], magnitude_min=0.03,
-              magnitude_max=0.03, arm="right", execution_fraction=1.0)
+    kw = dict(
+        episodes_per_demo=2,
+        good_fraction=0.5,
+        seed=2,
+        directions=["too_left"],
+        magnitude_min=0.03,
+        magnitude_max=0.03,
+        arm="right",
+        execution_fraction=1.0,
+    )
     root = perturb(cfg_for(demo, tmp_path / "o", **kw))
     assert sorted((r["word"], r["execution"]) for r in records(root)) == [("good", False), ("too_left", True)]
     _, col = columns(root)
@@ -293,48 +334,72 @@ def bad_sources(tmp_path_factory):
 
 
 @pytest.mark.parametrize(
-    ("source", "kw", "match"),
+    ("source", "kw", "error", "match"),
     [
-        ("no_state", {}, "observation.state"),
-        ("dim7", {}, "'action' has shape"),
-        ("no_pose", {"mode": "resim"}, "--mode=resim needs each episode's initial object pose"),
-        (None, {"directions": ["too_sideways"]}, "--directions"),
-        (None, {"magnitude_min": -0.01}, "--magnitude_min"),
-        (None, {"magnitude_min": 0.05, "magnitude_max": 0.01}, "--magnitude_min=0.05 is above --magnitude_max"),
-        (None, {"rotation_magnitude_min": 0.3, "rotation_magnitude_max": 0.1}, "--rotation_magnitude_min=0.3"),
-        (None, {"rotation_magnitude_min": -0.1}, "--rotation_magnitude_min=-0.1"),
-        (None, {"start_phase": "dance"}, "--start_phase='dance'"),
-        (None, {"mode": "telepathy"}, "--mode"),
-        (None, {"arm": "middle"}, "--arm"),
-        (None, {"good_fraction": 1.5}, "--good_fraction"),
-        (None, {"mode": "kinematic", "perceived_env_state": True}, "--perceived_env_state"),
-        (None, {"action_only_fraction": 1.5}, "--action_only_fraction=1.5 must be in"),
-        (None, {"mode": "kinematic", "action_only_fraction": 0.5}, "--action_only_fraction=0.5 mixes"),
-        (None, {"execution_fraction": -0.5}, "--execution_fraction=-0.5 must be in"),
-        (None, {"execution_fraction": 0.5, "perceived_env_state": True}, "--perceived_env_state=true"),
-        (None, {"magnitude_max": float("nan")}, "--magnitude_max=nan must be a finite number"),
-        (None, {"magnitude_max": float("inf")}, "--magnitude_max=inf must be a finite number"),
-        (None, {"magnitude_min": float("nan")}, "--magnitude_min=nan must be a finite number"),
-        (None, {"rotation_magnitude_max": float("inf")}, "--rotation_magnitude_max=inf must be a finite number"),
-        (None, {"rotation_magnitude_min": float("nan")}, "--rotation_magnitude_min=nan must be a finite number"),
-        (None, {"good_fraction": float("nan")}, r"--good_fraction=nan must be in \[0, 1\]"),
-        (None, {"execution_fraction": float("inf")}, r"--execution_fraction=inf must be in \[0, 1\]"),
+        ("no_state", {}, SourceError, "observation.state"),
+        ("dim7", {}, SourceError, "'action' has shape"),
+        ("no_pose", {"mode": "resim"}, SourceError, "--mode=resim needs each episode's initial object pose"),
+        (None, {"directions": ["too_sideways"]}, ConfigError, "--directions"),
+        (None, {"magnitude_min": -0.01}, ConfigError, "--magnitude_min"),
+        (
+            None,
+            {"magnitude_min": 0.05, "magnitude_max": 0.01},
+            ConfigError,
+            "--magnitude_min=0.05 is above --magnitude_max",
+        ),
+        (
+            None,
+            {"rotation_magnitude_min": 0.3, "rotation_magnitude_max": 0.1},
+            ConfigError,
+            "--rotation_magnitude_min=0.3",
+        ),
+        (None, {"rotation_magnitude_min": -0.1}, ConfigError, "--rotation_magnitude_min=-0.1"),
+        (None, {"start_phase": "dance"}, TaskError, "--start_phase='dance'"),
+        (None, {"mode": "telepathy"}, ConfigError, "--mode"),
+        (None, {"task": "AlohaPushT-v0"}, ConfigError, "--task"),
+        (None, {"arm": "middle"}, ConfigError, "--arm"),
+        (None, {"good_fraction": 1.5}, ConfigError, "--good_fraction"),
+        (None, {"mode": "kinematic", "perceived_env_state": True}, ConfigError, "--perceived_env_state"),
+        (None, {"action_only_fraction": 1.5}, ConfigError, "--action_only_fraction=1.5 must be in"),
+        (None, {"mode": "kinematic", "action_only_fraction": 0.5}, ConfigError, "--action_only_fraction=0.5 mixes"),
+        (None, {"execution_fraction": -0.5}, ConfigError, "--execution_fraction=-0.5 must be in"),
+        (None, {"execution_fraction": 0.5, "perceived_env_state": True}, ConfigError, "--perceived_env_state=true"),
+        (None, {"magnitude_max": float("nan")}, ConfigError, "--magnitude_max=nan must be a finite number"),
+        (None, {"magnitude_max": float("inf")}, ConfigError, "--magnitude_max=inf must be a finite number"),
+        (None, {"magnitude_min": float("nan")}, ConfigError, "--magnitude_min=nan must be a finite number"),
+        (
+            None,
+            {"rotation_magnitude_max": float("inf")},
+            ConfigError,
+            "--rotation_magnitude_max=inf must be a finite number",
+        ),
+        (
+            None,
+            {"rotation_magnitude_min": float("nan")},
+            ConfigError,
+            "--rotation_magnitude_min=nan must be a finite number",
+        ),
+        (None, {"good_fraction": float("nan")}, ConfigError, r"--good_fraction=nan must be in \[0, 1\]"),
+        (None, {"execution_fraction": float("inf")}, ConfigError, r"--execution_fraction=inf must be in \[0, 1\]"),
+        (None, {"shard": ShardConfig(0, 2)}, ShardError, "--shard.count=2 is more than the 1 corrective episodes"),
     ],
 )
-def test_bad_input_names_the_flag(demo, bad_sources, tmp_path, source, kw, match):
+def test_bad_input_names_the_flag(demo, bad_sources, tmp_path, source, kw, error, match):
     src = demo if source is None else bad_sources[source]
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(error, match=match):
         perturb(cfg_for(src, tmp_path / "out", **kw))
-    assert not (tmp_path / "out").exists()
+    assert sorted(tmp_path.iterdir()) == []  # no dataset, no staging folder, no lock
 
 
 def test_refuses_existing_root_and_failed_run_leaves_nothing(demo, tmp_path):
     (tmp_path / "taken").mkdir()
-    with pytest.raises(FileExistsError, match="--overwrite=true"):
+    with pytest.raises(OutputExistsError, match="--overwrite=true"):
         perturb(cfg_for(demo, tmp_path / "taken", mode="kinematic"))
     # 1.5 m is out of reach: IK fails mid-run; no dataset, no temp folder is left behind
-    with pytest.raises(ValueError, match="cannot reach"):
-        perturb(cfg_for(demo, tmp_path / "failed", mode="kinematic", magnitude_min=1.5, magnitude_max=1.5, good_fraction=0))
+    with pytest.raises(KinematicsError, match="cannot reach"):
+        perturb(
+            cfg_for(demo, tmp_path / "failed", mode="kinematic", magnitude_min=1.5, magnitude_max=1.5, good_fraction=0)
+        )
     assert sorted(p.name for p in tmp_path.iterdir()) == ["taken"]
 
 
@@ -345,7 +410,7 @@ def test_overwrite_refuses_a_root_that_is_contains_or_is_inside_the_source(demo,
     before = sorted((p.relative_to(source), p.stat().st_size) for p in source.rglob("*"))
     # the same folder spelled differently, its parent, one of its own folders
     root = {"same": source / ".." / "demos", "containing": tmp_path / "data", "inside": source / "meta"}[where]
-    with pytest.raises(ValueError, match=r"--root=.* is, contains or is inside --source.root=.*demos"):
+    with pytest.raises(OverlapError, match=r"--root=.* is, contains or is inside --source.root=.*demos"):
         perturb(cfg_for(source, root, mode="kinematic", overwrite=True))
     assert sorted((p.relative_to(source), p.stat().st_size) for p in source.rglob("*")) == before
     assert LeRobotDataset("test/demo", root=source).num_episodes == 1
@@ -376,15 +441,16 @@ def corrupt_sources(demo, tmp_path_factory):
         ("observation.environment_state", r"source episode 0 frame 7 has a non-finite 'observation.environment_state'"),
     ],
 )
-def test_a_source_with_non_finite_values_is_refused_naming_episode_frame_and_column(corrupt_sources, tmp_path, mode,
-                                                                                     column, match):
-    with pytest.raises(ValueError, match=match):
+def test_a_source_with_non_finite_values_is_refused_naming_episode_frame_and_column(
+    corrupt_sources, tmp_path, mode, column, match
+):
+    with pytest.raises(SourceError, match=match):
         perturb(cfg_for(corrupt_sources[column], tmp_path / "out", mode=mode))
     assert not (tmp_path / "out").exists()
 
 
 def test_resim_refuses_a_non_finite_recorded_object_pose(corrupt_sources, tmp_path):
-    with pytest.raises(ValueError, match=r"source episode 0 has a non-finite initial object pose \[.*nan"):
+    with pytest.raises(SourceError, match=r"source episode 0 has a non-finite initial object pose \[.*nan"):
         perturb(cfg_for(corrupt_sources["object_pose"], tmp_path / "out", mode="resim"))
     assert not (tmp_path / "out").exists()
 
@@ -392,25 +458,59 @@ def test_resim_refuses_a_non_finite_recorded_object_pose(corrupt_sources, tmp_pa
 def test_push_to_hub_offline_keeps_local_dataset(demo, tmp_path, monkeypatch):
     monkeypatch.setenv("HF_HUB_OFFLINE", "1")
     root = tmp_path / "o"
-    with pytest.raises(RuntimeError, match="local dataset at .* is complete"):
+    with pytest.raises(PushError, match="local dataset at .* is complete"):
         perturb(cfg_for(demo, root, mode="kinematic", push_to_hub=True, hub_repo_id="nobody/corrective"))
     assert LeRobotDataset("test/corrective", root=root).num_episodes == 1
 
 
 @pytest.mark.slow
-def test_cli_runs_and_reports_bad_flags(demo, tmp_path):
+def test_cli_runs_and_reports_bad_flags(demo, tmp_path, capsys):
     env = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl"}
-    exe = [sys.executable, "-m", "lerobot_orpa.scripts.perturb", "--source.repo_id=test/demo", f"--source.root={demo}",
-           "--repo_id=test/corrective"]
+    exe = [
+        sys.executable,
+        "-m",
+        "lerobot_orpa.scripts.perturb",
+        "--source.repo_id=test/demo",
+        f"--source.root={demo}",
+        "--repo_id=test/corrective",
+    ]
     from lerobot_orpa.scripts.perturb import main  # a refused run through the same entry point, in this process
 
-    with pytest.MonkeyPatch.context() as mp, pytest.raises(SystemExit) as bad:
+    with pytest.MonkeyPatch.context() as mp, pytest.raises(SystemExit) as bad:  # refused as the flags are parsed
         mp.setattr(sys, "argv", ["lerobot-orpa-perturb", *exe[3:], f"--root={tmp_path / 'x'}", "--magnitude_min=-1"])
         main()
-    assert "--magnitude_min" in str(bad.value.code) and not (tmp_path / "x").exists()
-    ok = subprocess.run([*exe, f"--root={tmp_path / 'y'}", "--mode=kinematic", "--directions=[too_cw,tilted_up]",
-                         "--episodes_per_demo=3", "--good_fraction=0", "--rotation_magnitude_min=0.15",
-                         "--rotation_magnitude_max=0.3"], env=env, capture_output=True, text=True)
+    assert bad.value.code == 1 and "error: --magnitude_min=-1.0 / --magnitude_max" in capsys.readouterr().err
+    with pytest.MonkeyPatch.context() as mp, pytest.raises(SystemExit) as bad:  # refused once the run starts
+        missing = tmp_path / "no"
+        mp.setattr(
+            sys,
+            "argv",
+            [
+                "lerobot-orpa-perturb",
+                "--source.repo_id=test/demo",
+                f"--source.root={missing}",
+                "--repo_id=test/corrective",
+                f"--root={tmp_path / 'x'}",
+            ],
+        )
+        main()
+    assert str(bad.value.code).startswith(f"lerobot-orpa-perturb: error: --source.root={missing} does not exist")
+    assert not (tmp_path / "x").exists()
+    ok = subprocess.run(
+        [
+            *exe,
+            f"--root={tmp_path / 'y'}",
+            "--mode=kinematic",
+            "--directions=[too_cw,tilted_up]",
+            "--episodes_per_demo=3",
+            "--good_fraction=0",
+            "--rotation_magnitude_min=0.15",
+            "--rotation_magnitude_max=0.3",
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+    )
     assert ok.returncode == 0, ok.stderr
     assert "episodes/s" in ok.stdout
     recs = records(tmp_path / "y")
@@ -421,11 +521,16 @@ def test_rotation_words_draw_radians_from_their_own_range():
     words = ["too_left", "too_far", "too_cw", "tilted_up"]
     args = (30, 2, words, 0.02, 0.03, "both", "start", 0, 0.1, 3)
     mixed, shared = sample_specs(*args, rotation_min=0.15, rotation_max=0.3), sample_specs(*args)
-    rot = [s.magnitude for s in mixed if s.word in ROTATIONS]
+    rot = [s.fault.size for s in mixed if s.fault.word in ROTATIONS]
     assert rot and all(0.15 <= m <= 0.3 for m in rot)
-    assert all(0.02 <= s.magnitude <= 0.03 for s in shared if s.word != "good")
+    assert all(0.02 <= s.fault.size <= 0.03 for s in shared if not s.fault.good)
     # the rotation range changes the rotations' sizes and nothing else that is drawn
-    same = lambda s: (s.word, s.arm, s.seed, s.magnitude if s.word not in ROTATIONS else None)  # noqa: E731
+    same = lambda s: (  # noqa: E731
+        s.fault.word,
+        s.fault.arm,
+        s.seed,
+        s.fault.size if s.fault.word not in ROTATIONS else None,
+    )
     assert [same(s) for s in mixed] == [same(s) for s in shared]
 
 
@@ -453,8 +558,9 @@ def _mink_ik(kin, qpos14, arm, target_pos, target_quat=None):
     weight, rot_tolerance = (aloha.FULL_ORIENTATION, kin.rot_tolerance) if full else (0.0, np.inf)
     rotation = mink.SO3(target_quat / np.linalg.norm(target_quat)) if full else mink.SO3.identity()
     target = mink.SE3.from_rotation_and_translation(rotation, np.asarray(target_pos, dtype=np.float64))
-    task = mink.FrameTask(f"{arm}_grip", "site", position_cost=1.0, orientation_cost=weight,
-                          lm_damping=aloha.LM_DAMPING)
+    task = mink.FrameTask(
+        f"{arm}_grip", "site", position_cost=1.0, orientation_cost=weight, lm_damping=aloha.LM_DAMPING
+    )
     task.set_target(target)
     config = mink.Configuration(kin.model)
     config.update(np.clip(kin._model_q(qpos14), kin.lower, kin.upper))
@@ -483,18 +589,17 @@ def test_ik_is_mink_solve_ik_bit_for_bit(demo, kin):
     into the same solver, so the same bits, for position-only and full-pose targets."""
     import mink
 
-    from lerobot_orpa.kinematics import rotation_from_rpy
-
     reference = np.asarray(LeRobotDataset("test/demo", root=demo).hf_dataset.with_format("numpy")["action"], float)
-    turn = rotation_from_rpy(0.0, 0.0, 0.1)
+    turn = mink.SO3.from_rpy_radians(0.0, 0.0, 0.1)
     for t in (0, 60, GRASP, 250, 399):
         for arm in ("left", "right"):
             pos, quat = kin.fk(reference[t], arm)
             shifted = pos + np.array([0.02, -0.015, 0.01])
             np.testing.assert_array_equal(kin.ik(reference[t], arm, shifted), _mink_ik(kin, reference[t], arm, shifted))
             turned = (turn @ mink.SO3(quat)).wxyz
-            np.testing.assert_array_equal(kin.ik(reference[t], arm, pos, turned),
-                                          _mink_ik(kin, reference[t], arm, pos, turned))
+            np.testing.assert_array_equal(
+                kin.ik(reference[t], arm, pos, turned), _mink_ik(kin, reference[t], arm, pos, turned)
+            )
 
 
 @pytest.mark.parametrize("arm", ["left", "right"])
@@ -544,15 +649,28 @@ def test_state_tier_episodes_written_at_once_equal_add_frame_ones(demo, tmp_path
     embedding is skipped, there being no image): the files hold what add_frame frame by frame writes."""
     from lerobot.utils.constants import DEFAULT_FEATURES
 
-    root = perturb(cfg_for(demo, tmp_path / "at_once", mode="kinematic", episodes_per_demo=2, good_fraction=0.5,
-                           seed=1, execution_fraction=1.0))
+    root = perturb(
+        cfg_for(
+            demo,
+            tmp_path / "at_once",
+            mode="kinematic",
+            episodes_per_demo=2,
+            good_fraction=0.5,
+            seed=1,
+            execution_fraction=1.0,
+        )
+    )
     fast, col = columns(root)
     features = {k: v for k, v in fast.meta.features.items() if k not in DEFAULT_FEATURES}
     slow = LeRobotDataset.create("test/corrective", fast.fps, features, root=tmp_path / "by_frame")
     for episode in range(fast.num_episodes):
         for i in np.flatnonzero(col["episode_index"] == episode):
-            slow.add_frame({**{k: col[k][i].reshape(features[k]["shape"]) for k in features},
-                            "task": fast.meta.tasks.index[col["task_index"][i]]})
+            slow.add_frame(
+                {
+                    **{k: col[k][i].reshape(features[k]["shape"]) for k in features},
+                    "task": fast.meta.tasks.index[col["task_index"][i]],
+                }
+            )
         slow.save_episode()
     slow.finalize()
     _, expected = columns(tmp_path / "by_frame")
@@ -574,7 +692,7 @@ def test_workers_skip_importing_the_script_unless_asked(tmp_path, import_main):
     script.write_text(
         "import math, sys\n"
         f"open({str(log)!r}, 'a').write(__name__ + '\\n')\n"
-        "from lerobot_orpa.scripts.ordered_pool import ordered_map\n"
+        "from lerobot_orpa.parallel import ordered_map\n"
         "if __name__ == '__main__':\n"
         f"    out = list(ordered_map(math.factorial, range(40), 2, import_main={import_main}))\n"
         "    assert out == [math.factorial(i) for i in range(40)], out\n"

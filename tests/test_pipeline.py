@@ -1,4 +1,5 @@
-"""lerobot-orpa-pipeline: each stage's output is what the next reads; complete stages are skipped; failures leave no marker."""
+"""lerobot-orpa-pipeline: each stage's output is what the next reads; complete stages are skipped; failures leave
+no marker."""
 
 import json
 import subprocess
@@ -7,11 +8,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from factories import dataset_features, make_tiny_act, write_dataset
 from lerobot.configs.policies import PreTrainedConfig
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-from lerobot_orpa.feedback import DIRECTIONS, ROTATIONS, TRANSLATIONS
+from factories import ROW_KEYS, dataset_features, make_tiny_act, write_dataset
+from lerobot_orpa.core.feedback import DIRECTIONS, ROTATIONS, TRANSLATIONS
+from lerobot_orpa.errors import ConfigError
 from lerobot_orpa.pipeline.config import (
     PRESETS,
     ActConfig,
@@ -21,14 +23,9 @@ from lerobot_orpa.pipeline.config import (
     OrpaConfig,
     PipelineConfig,
     resolve,
-    validate,
 )
-from lerobot_orpa.pipeline.run import MARKERS, StageError, run_pipeline
+from lerobot_orpa.pipeline.run import MARKERS, StageError, pipeline, run_pipeline
 from lerobot_orpa.pipeline.stages import build
-from lerobot_orpa.scripts.pipeline import pipeline
-
-CONVENTION_ROW_KEYS = {"task", "method", "feedback", "data_type", "condition", "magnitude", "tier", "n_episodes",
-                       "n_success", "success_rate", "ci95", "seeds"}
 
 
 def _stage(stages, name):
@@ -36,8 +33,11 @@ def _stage(stages, name):
 
 
 def _toy_demos(root: Path) -> Path:
-    frame = {"observation.state": np.zeros(14, np.float32), "action": np.zeros(14, np.float32),
-             "observation.environment_state": np.zeros(7, np.float32)}
+    frame = {
+        "observation.state": np.zeros(14, np.float32),
+        "action": np.zeros(14, np.float32),
+        "observation.environment_state": np.zeros(7, np.float32),
+    }
     features = {k: v for k, v in dataset_features().items() if not k.startswith("observation.feedback")}
     write_dataset(root, "local/toy_demos", features, [[frame] * 5])
     return root
@@ -50,25 +50,50 @@ def test_quick_preset_fills_only_unset_sizes():
     assert cfg.demos.num_episodes == quick.demos and cfg.orpa.steps == quick.orpa_steps
     assert cfg.benchmark.n_episodes == quick.benchmark_episodes
     full = resolve(PipelineConfig())
-    assert full.act.steps == PRESETS[("state", False)].act_steps == 1000 and full.out == Path("outputs/pipeline/state/transfer")
+    assert full.act.steps == PRESETS[("state", False)].act_steps == 1000
+    assert full.out == Path("outputs/pipeline/state/transfer")
     assert resolve(PipelineConfig(tier="vision", quick=True)).out == Path("outputs/pipeline/vision/transfer_quick")
 
 
-@pytest.mark.parametrize(("kwargs", "flag"), [
-    ({"tier": "pixels"}, "--tier"),
-    ({"task": "AlohaPeg-v0"}, "--task"),
-    ({"act": ActConfig(path="/nonexistent/ckpt")}, "--act.path"),
-    ({"demos": DemosConfig(num_episodes=0)}, "--demos.num_episodes"),
-])
-def test_bad_input_names_the_flag(kwargs, flag):
-    with pytest.raises(ValueError, match=flag):
-        validate(PipelineConfig(**kwargs))
+@pytest.mark.parametrize(
+    ("build_config", "flag"),
+    [
+        (lambda: PipelineConfig(tier="pixels"), "--tier"),
+        (lambda: PipelineConfig(task="AlohaPeg-v0"), "--task"),
+        (lambda: PipelineConfig(demos=DemosConfig(num_episodes=0)), "--demos.num_episodes"),
+        (lambda: PipelineConfig(orpa=OrpaConfig(feedback_modes=["loud"])), "--orpa.feedback_modes"),
+        (lambda: PipelineConfig(benchmark=BenchmarkConfig(n_episodes=0)), "--benchmark.n_episodes"),
+        (lambda: PipelineConfig(benchmark=BenchmarkConfig(conditions=["sideways"])), "--benchmark.conditions"),
+    ],
+)
+def test_bad_input_names_the_flag(build_config, flag):
+    with pytest.raises(ConfigError, match=flag):
+        build_config()
+
+
+@pytest.mark.parametrize("flag", ["act.path", "demos.root", "corrective.root"])
+def test_a_given_folder_that_is_not_there_stops_the_run_before_any_stage(tmp_path, flag):
+    section, key = flag.split(".")
+    given = {"act": ActConfig, "demos": DemosConfig, "corrective": CorrectiveConfig}[section](**{key: "/nonexistent/x"})
+    with pytest.raises(ConfigError, match=f"--{flag}=/nonexistent/x does not exist"):
+        pipeline(PipelineConfig(output_dir=str(tmp_path / "out"), **{section: given}))
+    assert not (tmp_path / "out").exists()
+
+
+def test_stop_after_names_a_stage(tmp_path):
+    cfg = resolve(
+        PipelineConfig(output_dir=str(tmp_path / "out"), stop_after="corrective_rot", orpa=OrpaConfig(rotation=False))
+    )
+    with pytest.raises(ConfigError, match=r"--stop_after='corrective_rot' is no stage; use one of \['demos'"):
+        run_pipeline(cfg, build(cfg))
 
 
 def test_insertion_trains_its_own_base_and_the_flags_still_win(tmp_path):
     ensemble = ["--policy.n_action_steps=1", "--policy.temporal_ensemble_coeff=-0.03"]
-    for task, demos, steps, ensembles in (("AlohaInsertion-v0", 200, 4000, True),
-                                          ("AlohaTransferCube-v0", 100, 1000, False)):
+    for task, demos, steps, ensembles in (
+        ("AlohaInsertion-v0", 200, 4000, True),
+        ("AlohaTransferCube-v0", 100, 1000, False),
+    ):
         cfg = resolve(PipelineConfig(task=task, output_dir=str(tmp_path)))
         act = _stage(build(cfg), "act").command()
         assert cfg.act.steps == steps and f"--steps={steps}" in act
@@ -86,9 +111,18 @@ def test_commands_chain_each_stage_to_the_next(tmp_path):
     act = make_tiny_act(tmp_path / "my_act", chunk_size=10)
     cfg = resolve(PipelineConfig(quick=True, output_dir=str(tmp_path / "out"), act=ActConfig(path=str(act))))
     stages = build(cfg)
-    assert [s.name for s in stages] == ["demos", "act", "corrective", "corrective_rot", "orpa_discrete",
-                                        "orpa_continuous", "orpa_rot_discrete", "act_ik_discrete",
-                                        "act_ik_continuous", "benchmark"]
+    assert [s.name for s in stages] == [
+        "demos",
+        "act",
+        "corrective",
+        "corrective_rot",
+        "orpa_discrete",
+        "orpa_continuous",
+        "orpa_rot_discrete",
+        "act_ik_discrete",
+        "act_ik_continuous",
+        "benchmark",
+    ]
     demos = _stage(stages, "demos").command()
     assert f"--root={tmp_path / 'out' / 'demos'}" in demos and "--num_episodes=3" in demos
     assert _stage(stages, "act").command is None  # a given checkpoint is used, never retrained
@@ -125,15 +159,20 @@ def test_commands_chain_each_stage_to_the_next(tmp_path):
         "ik_continuous": str(tmp_path / "out/act_ik_continuous"),
     }
     assert bench_cfg["conditions"] == ["action_offset"] and bench_cfg["quick"] is True
-    without = build(resolve(PipelineConfig(quick=True, output_dir=str(tmp_path / "out"), orpa=OrpaConfig(rotation=False))))
+    no_rotation = PipelineConfig(quick=True, output_dir=str(tmp_path / "out"), orpa=OrpaConfig(rotation=False))
+    without = build(resolve(no_rotation))
     assert not {"corrective_rot", "orpa_rot_discrete"} & {s.name for s in without}
 
 
 def test_own_dataset_and_checkpoint_are_used_as_given(tmp_path):
     demos = _toy_demos(tmp_path / "my_demos")
     act = make_tiny_act(tmp_path / "my_act")
-    cfg = PipelineConfig(output_dir=str(tmp_path / "out"), stop_after="act",
-                         demos=DemosConfig(root=str(demos), repo_id="local/toy_demos"), act=ActConfig(path=str(act)))
+    cfg = PipelineConfig(
+        output_dir=str(tmp_path / "out"),
+        stop_after="act",
+        demos=DemosConfig(root=str(demos), repo_id="local/toy_demos"),
+        act=ActConfig(path=str(act)),
+    )
     cfg = resolve(cfg)
     assert run_pipeline(cfg, build(cfg)) == {"demos": "skipped", "act": "skipped"}
     assert not (tmp_path / "out" / "demos").exists() and not (tmp_path / "out" / "act").exists()
@@ -142,8 +181,11 @@ def test_own_dataset_and_checkpoint_are_used_as_given(tmp_path):
 def test_given_dataset_that_does_not_load_is_refused(tmp_path):
     (tmp_path / "broken" / "meta").mkdir(parents=True)
     (tmp_path / "broken" / "meta" / "info.json").write_text("{}")
-    cfg = resolve(PipelineConfig(output_dir=str(tmp_path / "out"), stop_after="demos",
-                                 demos=DemosConfig(root=str(tmp_path / "broken"))))
+    cfg = resolve(
+        PipelineConfig(
+            output_dir=str(tmp_path / "out"), stop_after="demos", demos=DemosConfig(root=str(tmp_path / "broken"))
+        )
+    )
     with pytest.raises(StageError, match="demos: the output you gave cannot be used"):
         run_pipeline(cfg, build(cfg))
 
@@ -163,10 +205,15 @@ def test_failed_stage_leaves_no_marker_and_no_output(tmp_path):
     out = tmp_path / "out"
     _toy_demos(out / "demos")
     act = make_tiny_act(tmp_path / "my_act")
-    cfg = resolve(PipelineConfig(
-        output_dir=str(out), stop_after="corrective", demos=DemosConfig(repo_id="local/toy_demos"),
-        act=ActConfig(path=str(act)), corrective=CorrectiveConfig(args=["--arm=middle"]),
-    ))
+    cfg = resolve(
+        PipelineConfig(
+            output_dir=str(out),
+            stop_after="corrective",
+            demos=DemosConfig(repo_id="local/toy_demos"),
+            act=ActConfig(path=str(act)),
+            corrective=CorrectiveConfig(args=["--arm=middle"]),
+        )
+    )
     with pytest.raises(StageError, match=r"corrective failed \(exit 1\).*logs/corrective.log"):
         run_pipeline(cfg, build(cfg))
     assert "--arm='middle'" in (out / "logs" / "corrective.log").read_text()  # perturb's own error, logged
@@ -174,25 +221,43 @@ def test_failed_stage_leaves_no_marker_and_no_output(tmp_path):
 
 
 def _snapshot(root: Path) -> dict:
-    return {str(p.relative_to(root)): (p.stat().st_mtime_ns, p.stat().st_size)
-            for p in root.rglob("*") if p.is_file() and "logs" not in p.parts}
+    return {
+        str(p.relative_to(root)): (p.stat().st_mtime_ns, p.stat().st_size)
+        for p in root.rglob("*")
+        if p.is_file() and "logs" not in p.parts
+    }
 
 
 # The quick preset with fewer demos and benchmark episodes, recorded and perturbed in the main process: the
 # stages' plumbing is what these tests check (workers: the vision tier's corrective stages, test_staging).
-QUICK_FLAGS = ["--demos.num_episodes=2", "--demos.num_workers=0", "--corrective.num_workers=0", "--benchmark.n_episodes=1"]
+QUICK_FLAGS = [
+    "--demos.num_episodes=2",
+    "--demos.num_workers=0",
+    "--corrective.num_workers=0",
+    "--benchmark.n_episodes=1",
+]
 
 
 def quick_config(out: Path) -> PipelineConfig:
     """What QUICK_FLAGS say, as the pipeline's config."""
-    return PipelineConfig(quick=True, output_dir=str(out), demos=DemosConfig(num_episodes=2, num_workers=0),
-                          corrective=CorrectiveConfig(num_workers=0), benchmark=BenchmarkConfig(n_episodes=1))
+    return PipelineConfig(
+        quick=True,
+        output_dir=str(out),
+        demos=DemosConfig(num_episodes=2, num_workers=0),
+        corrective=CorrectiveConfig(num_workers=0),
+        benchmark=BenchmarkConfig(n_episodes=1),
+    )
 
 
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("pipeline") / "state_quick"
-    cmd = [str(Path(sys.executable).parent / "lerobot-orpa-pipeline"), "--quick=true", f"--output_dir={out}", *QUICK_FLAGS]
+    cmd = [
+        str(Path(sys.executable).parent / "lerobot-orpa-pipeline"),
+        "--quick=true",
+        f"--output_dir={out}",
+        *QUICK_FLAGS,
+    ]
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return out, proc.stdout
@@ -200,36 +265,52 @@ def quick_run(tmp_path_factory):
 
 @pytest.mark.slow
 def test_quick_pipeline_outputs_feed_the_next_stage(quick_run):
-    import lerobot_policy_act_orpa  # noqa: F401  (registers act_orpa / act_ik)
-
     out, stdout = quick_run
     demos = LeRobotDataset("local/orpa_transfer_demos", root=out / "demos")
     assert demos.num_episodes == 2 and demos.meta.total_frames == 400 * demos.num_episodes
     corrective = LeRobotDataset("local/orpa_transfer_corrective", root=out / "corrective")
     assert corrective.features["observation.perturbed_action"]["shape"] == (14,)  # one row a frame
     assert "observation.feedback.token" in corrective.features
-    rot_words = {json.loads(line)["word"] for line in (out / "corrective_rot/meta/orpa_episodes.jsonl").read_text().splitlines()}
+    records = (out / "corrective_rot/meta/orpa_episodes.jsonl").read_text().splitlines()
+    rot_words = {json.loads(line)["word"] for line in records}
     assert rot_words and rot_words <= {"good", *DIRECTIONS}
     types = {}
-    for name in ("act/checkpoints/last/pretrained_model", "orpa_discrete/checkpoints/last/pretrained_model",
-                 "orpa_continuous/checkpoints/last/pretrained_model", "orpa_rot_discrete/checkpoints/last/pretrained_model",
-                 "act_ik_discrete", "act_ik_continuous"):
+    for name in (
+        "act/checkpoints/last/pretrained_model",
+        "orpa_discrete/checkpoints/last/pretrained_model",
+        "orpa_continuous/checkpoints/last/pretrained_model",
+        "orpa_rot_discrete/checkpoints/last/pretrained_model",
+        "act_ik_discrete",
+        "act_ik_continuous",
+    ):
         config = PreTrainedConfig.from_pretrained(out / name)
         types[name.split("/")[0]] = (config.type, getattr(config, "feedback_mode", None))
-    assert types == {"act": ("act", None), "orpa_discrete": ("act_orpa", "discrete"),
-                     "orpa_continuous": ("act_orpa", "continuous"), "orpa_rot_discrete": ("act_orpa", "discrete"),
-                     "act_ik_discrete": ("act_ik", "discrete"),
-                     "act_ik_continuous": ("act_ik", "continuous")}
+    assert types == {
+        "act": ("act", None),
+        "orpa_discrete": ("act_orpa", "discrete"),
+        "orpa_continuous": ("act_orpa", "continuous"),
+        "orpa_rot_discrete": ("act_orpa", "discrete"),
+        "act_ik_discrete": ("act_ik", "discrete"),
+        "act_ik_continuous": ("act_ik", "continuous"),
+    }
     results = json.loads((out / "benchmark" / "results.json").read_text())
     assert {"rows", "command", "versions"} <= set(results)
     cells = {(r["method"], r["feedback"], r["data_type"], r["condition"]) for r in results["rows"]}
     t, tr = "translation", "translation+rotation"
-    assert cells == {(m, f, d, c)
-                     for m, f, d in [("ACT", "none", "none"), ("ACT+ORPA", "discrete", t), ("ACT+ORPA", "continuous", t),
-                                     ("ACT+ORPA", "discrete", tr), ("ACT+IK", "discrete", t), ("ACT+IK", "continuous", t)]
-                     for c in ("none", "action_offset")}
+    assert cells == {
+        (m, f, d, c)
+        for m, f, d in [
+            ("ACT", "none", "none"),
+            ("ACT+ORPA", "discrete", t),
+            ("ACT+ORPA", "continuous", t),
+            ("ACT+ORPA", "discrete", tr),
+            ("ACT+IK", "discrete", t),
+            ("ACT+IK", "continuous", t),
+        ]
+        for c in ("none", "action_offset")
+    }
     for row in results["rows"]:
-        assert CONVENTION_ROW_KEYS <= set(row) and row["n_episodes"] == 1 and 0 <= row["success_rate"] <= 1
+        assert set(row) >= ROW_KEYS and row["n_episodes"] == 1 and 0 <= row["success_rate"] <= 1
     assert f"results: {out / 'benchmark' / 'results.json'}" in stdout
     assert "success_vs_magnitude.png" in stdout and ".mp4" in stdout
     markers = sorted(p.stem for p in (out / MARKERS).glob("*.json"))

@@ -17,7 +17,7 @@ from lerobot_orpa.pipeline.config import (
     OrpaConfig,
     PipelineConfig,
 )
-from lerobot_orpa.scripts.pipeline import pipeline
+from lerobot_orpa.pipeline.run import pipeline
 
 
 @pytest.mark.slow
@@ -27,8 +27,15 @@ def test_vision_tier_quick_runs_end_to_end(tmp_path):
     Below the quick preset (2 demos recorded in the main process, 2 training steps, 1 episode a cell): the
     plumbing is what is checked here; the state tier's quick run in test_pipeline.py runs the preset."""
     out = tmp_path / "vision_quick"
-    cfg = PipelineConfig(tier="vision", quick=True, output_dir=str(out), demos=DemosConfig(num_episodes=2, num_workers=0),
-                         act=ActConfig(steps=2), orpa=OrpaConfig(steps=2), benchmark=BenchmarkConfig(n_episodes=1))
+    cfg = PipelineConfig(
+        tier="vision",
+        quick=True,
+        output_dir=str(out),
+        demos=DemosConfig(num_episodes=2, num_workers=0),
+        act=ActConfig(steps=2),
+        orpa=OrpaConfig(steps=2),
+        benchmark=BenchmarkConfig(n_episodes=1),
+    )
     done = pipeline(cfg)
     assert set(done.values()) == {"ran"} and len(done) == 10
     height, width = PRESETS[("vision", True)].image_size

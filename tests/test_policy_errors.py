@@ -13,20 +13,23 @@ import numpy as np
 import pytest
 import torch
 from lerobot.configs import PreTrainedConfig
+from lerobot.policies.factory import make_pre_post_processors
 
 from factories import ENV_DIM, STATE_DIM, dataset_features, feedback_frame, make_tiny_act, write_dataset
-from lerobot_orpa.feedback import FEEDBACK_ARM, FEEDBACK_TOKEN, FEEDBACK_VECTOR, TOKEN_ID, Feedback, FeedbackError
+from lerobot_orpa.core.feedback import FEEDBACK_ARM, FEEDBACK_TOKEN, FEEDBACK_VECTOR, TOKEN_ID, Feedback, FeedbackError
+from lerobot_orpa.errors import OrpaError
+from lerobot_orpa.policies.act_ik.configuration_act_ik import ActIkConfig
 from lerobot_orpa.policies.act_ik.make_checkpoint import MakeCheckpointConfig, make_checkpoint
 from lerobot_orpa.policies.act_ik.modeling_act_ik import ActIkPolicy
 from lerobot_orpa.policies.act_orpa.configuration_act_orpa import ActOrpaConfig
-from lerobot_orpa.policies.act_orpa.modeling_act_orpa import ActOrpaPolicy, read_feedback
+from lerobot_orpa.policies.act_orpa.modeling_act_orpa import ActOrpaPolicy
 from lerobot_orpa.policies.act_orpa.processor_act_orpa import make_act_orpa_pre_post_processors
 from lerobot_orpa.policies.frozen_base import (
     BasePolicyError,
     CheckpointError,
-    FrozenACT,
     NonFiniteActionError,
     act_config_from_dict,
+    read_feedback,
 )
 
 BIN = Path(sys.executable).parent
@@ -90,17 +93,31 @@ def damaged(src: Path, dst: Path, file: str, how: str) -> Path:
 
 TRAIN_CASES = {
     "no_base": ("act_orpa", [], ["policy.base_policy_path is not set", "--policy.base_policy_path=<ACT checkpoint"]),
-    "missing_base": ("act_orpa", ["--policy.base_policy_path={root}/nothing"],
-                     ["policy.base_policy_path={root}/nothing is neither a folder here",
-                      "point --policy.base_policy_path at"]),
-    "act_ik_as_base": ("act_orpa", ["--policy.base_policy_path={act_ik}"],
-                       ["policy.base_policy_path={act_ik} is a 'act_ik' checkpoint", "lerobot-train --policy.type=act"]),
-    "empty_folder": ("act_orpa", ["--policy.base_policy_path={empty}"],
-                     ["policy.base_policy_path={empty} holds no lerobot policy", "point --policy.base_policy_path at"]),
-    "act_orpa_typo": ("act_orpa", ["--policy.base_policy_path={base}", "--policy.feedback_mode=typo"],
-                      ["policy.feedback_mode='typo'; use one of ['discrete', 'continuous', 'both']"]),
-    "act_ik_typo": ("act_ik", ["--policy.base_policy_path={base}", "--policy.feedback_mode=typo"],
-                    ["policy.feedback_mode='typo'; use one of ['discrete', 'continuous']"]),
+    "missing_base": (
+        "act_orpa",
+        ["--policy.base_policy_path={root}/nothing"],
+        ["policy.base_policy_path={root}/nothing is neither a folder here", "point --policy.base_policy_path at"],
+    ),
+    "act_ik_as_base": (
+        "act_orpa",
+        ["--policy.base_policy_path={act_ik}"],
+        ["policy.base_policy_path={act_ik} is a 'act_ik' checkpoint", "lerobot-train --policy.type=act"],
+    ),
+    "empty_folder": (
+        "act_orpa",
+        ["--policy.base_policy_path={empty}"],
+        ["policy.base_policy_path={empty} holds no lerobot policy", "point --policy.base_policy_path at"],
+    ),
+    "act_orpa_typo": (
+        "act_orpa",
+        ["--policy.base_policy_path={base}", "--policy.feedback_mode=typo"],
+        ["policy.feedback_mode='typo'; use one of ['discrete', 'continuous', 'both']"],
+    ),
+    "act_ik_typo": (
+        "act_ik",
+        ["--policy.base_policy_path={base}", "--policy.feedback_mode=typo"],
+        ["policy.feedback_mode='typo'; use one of ['discrete', 'continuous']"],
+    ),
 }
 
 
@@ -109,9 +126,16 @@ def train_args(made: dict, case: str) -> tuple[list[str], list[str], Path]:
     policy, flags, expected = TRAIN_CASES[case]
     names = {k: str(v) for k, v in made.items()}
     out = made["root"] / f"train_{case}"
-    args = [f"--policy.type={policy}", *(f.format(**names) for f in flags), "--dataset.repo_id=toy/orpa",
-            f"--dataset.root={made['ds']}", "--policy.push_to_hub=false", "--policy.device=cpu", f"--output_dir={out}",
-            "--steps=1"]
+    args = [
+        f"--policy.type={policy}",
+        *(f.format(**names) for f in flags),
+        "--dataset.repo_id=toy/orpa",
+        f"--dataset.root={made['ds']}",
+        "--policy.push_to_hub=false",
+        "--policy.device=cpu",
+        f"--output_dir={out}",
+        "--steps=1",
+    ]
     return args, [text.format(**names) for text in expected], out
 
 
@@ -146,9 +170,16 @@ def test_lerobot_train_prints_the_policys_own_message_for_each_bad_setting(made,
 
 def eval_args(made: dict, policy: str) -> tuple[list[str], Path]:
     out = made["root"] / f"eval_{policy}"
-    return [f"--policy.path={made[policy]}", "--policy.feedback_mode=typo", "--env.type=aloha",
-            "--env.task=AlohaTransferCube-v0", "--eval.n_episodes=1", "--eval.batch_size=1", "--policy.device=cpu",
-            f"--output_dir={out}"], out
+    return [
+        f"--policy.path={made[policy]}",
+        "--policy.feedback_mode=typo",
+        "--env.type=aloha",
+        "--env.task=AlohaTransferCube-v0",
+        "--eval.n_episodes=1",
+        "--eval.batch_size=1",
+        "--policy.device=cpu",
+        f"--output_dir={out}",
+    ], out
 
 
 @pytest.mark.slow
@@ -156,8 +187,9 @@ def test_the_lerobot_eval_command_prints_the_policys_own_message_for_a_bad_flag(
     args, out = eval_args(made, "act_orpa")
     proc = run_cli("lerobot-eval", *args, cwd=made["root"])
     assert proc.returncode == 1
-    assert_refused_with(proc.stderr, ["error: policy.feedback_mode='typo'; use one of ['discrete', 'continuous', "
-                                      "'both']"], out)
+    assert_refused_with(
+        proc.stderr, ["error: policy.feedback_mode='typo'; use one of ['discrete', 'continuous', 'both']"], out
+    )
 
 
 def test_lerobot_eval_prints_act_iks_own_message_for_a_bad_flag(made, monkeypatch, capsys):
@@ -169,8 +201,9 @@ def test_lerobot_eval_prints_act_iks_own_message_for_a_bad_flag(made, monkeypatc
     with pytest.raises(SystemExit) as stop:
         main()
     assert stop.value.code == 1
-    assert_refused_with(capsys.readouterr().err, ["error: policy.feedback_mode='typo'; use one of ['discrete', "
-                                                  "'continuous']"], out)
+    assert_refused_with(
+        capsys.readouterr().err, ["error: policy.feedback_mode='typo'; use one of ['discrete', 'continuous']"], out
+    )
 
 
 # --- damaged checkpoints ----------------------------------------------------------------------------------
@@ -197,19 +230,39 @@ def test_a_damaged_checkpoint_file_is_named_with_its_path_and_the_fix(made, tmp_
     ("file", "how", "says"),
     [
         ("model.safetensors", "truncate", "model.safetensors is truncated or not a safetensors file"),
-        ("policy_postprocessor_step_0_unnormalizer_processor.safetensors", "truncate",
-         "policy_postprocessor_step_0_unnormalizer_processor.safetensors is truncated"),
+        (
+            "policy_postprocessor_step_0_unnormalizer_processor.safetensors",
+            "truncate",
+            "policy_postprocessor_step_0_unnormalizer_processor.safetensors is truncated",
+        ),
         ("config.json", "corrupt", "config.json is no readable lerobot policy config"),
     ],
 )
 def test_a_damaged_base_is_named_with_its_path_where_it_is_read(made, tmp_path, file, how, says):
     base = damaged(made["base"], tmp_path / "base", file, how)
-    for read in (lambda: ActOrpaConfig(base_policy_path=str(base), device="cpu"), lambda: FrozenACT.load(base)):
+    for config in (ActOrpaConfig, ActIkConfig):
         with pytest.raises(BasePolicyError) as error:
-            read()
+            config(base_policy_path=str(base), device="cpu")
         assert f"policy.base_policy_path={base}" in str(error.value)
         assert f"{base}/{says}" in str(error.value)
         assert "point --policy.base_policy_path at a whole ACT checkpoint folder" in str(error.value)
+
+
+@pytest.mark.parametrize("cls", [ActOrpaPolicy, ActIkPolicy], ids=["act_orpa", "act_ik"])
+def test_a_base_damaged_after_its_config_was_read_is_named_where_its_weights_load(made, tmp_path, cls):
+    shutil.copytree(made["base"], tmp_path / "base")
+    config = cls.config_class(base_policy_path=str(tmp_path / "base"), device="cpu")
+    damaged(tmp_path / "base", tmp_path / "damaged", "model.safetensors", "truncate")
+    config.base_policy_path = str(tmp_path / "damaged")
+    with pytest.raises(BasePolicyError) as error:
+        cls(config)
+    file = tmp_path / "damaged" / "model.safetensors"
+    assert f"policy.base_policy_path={file.parent}: {file} is truncated" in str(error.value)
+
+
+def test_checkpoint_and_non_finite_errors_are_of_the_family_and_still_value_errors():
+    for error in (CheckpointError, NonFiniteActionError):
+        assert issubclass(error, OrpaError) and issubclass(error, ValueError)
 
 
 @pytest.mark.slow
@@ -244,8 +297,10 @@ def test_lerobot_eval_names_a_truncated_checkpoint_file(made, tmp_path):
         ({FEEDBACK_TOKEN: True}, r"observation.feedback.token=True is torch.bool; give an index into"),
         ({FEEDBACK_TOKEN: torch.tensor([[True]])}, "observation.feedback.token.* is torch.bool"),
         ({FEEDBACK_TOKEN: torch.tensor([[2]]), FEEDBACK_ARM: False}, "observation.feedback.arm=False is torch.bool"),
-        ({FEEDBACK_TOKEN: torch.tensor([[2]]), FEEDBACK_VECTOR: torch.zeros(2, 3)},
-         r"observation.feedback.vector has shape \(2, 3\); give \(1, 6\) numbers"),
+        (
+            {FEEDBACK_TOKEN: torch.tensor([[2]]), FEEDBACK_VECTOR: torch.zeros(2, 3)},
+            r"observation.feedback.vector has shape \(2, 3\); give \(1, 6\) numbers",
+        ),
         ({FEEDBACK_TOKEN: torch.tensor([[2]]), FEEDBACK_VECTOR: "left"}, "observation.feedback.vector='left' is text"),
         ({FEEDBACK_TOKEN: torch.tensor([[2, 2]])}, r"observation.feedback.token has shape \(1, 2\) for a batch of 1"),
     ],
@@ -264,14 +319,23 @@ def test_feedback_of_the_wrong_type_or_shape_in_a_batch_is_a_feedback_error_nami
 def test_the_shapes_lerobot_passes_are_read_alike():
     """lerobot's batches hold (B, 1) indices and (B, 6) vectors; an unbatched frame (1,) and (6,)."""
     vector = torch.tensor([0.01, -0.02, 0.0, 0.0, 0.1, 0.0])
-    expected = read_feedback({FEEDBACK_TOKEN: torch.tensor([[3]]), FEEDBACK_VECTOR: vector[None],
-                              FEEDBACK_ARM: torch.tensor([[2]])}, 1, torch.device("cpu"))
-    for token, arm, vec in [(torch.tensor([3]), torch.tensor([2]), vector), (3, 2, vector.double().numpy()),
-                            (torch.tensor([[3.0]]), torch.tensor([[2.0]]), vector[None])]:
+    expected = read_feedback(
+        {FEEDBACK_TOKEN: torch.tensor([[3]]), FEEDBACK_VECTOR: vector[None], FEEDBACK_ARM: torch.tensor([[2]])},
+        1,
+        torch.device("cpu"),
+    )
+    for token, arm, vec in [
+        (torch.tensor([3]), torch.tensor([2]), vector),
+        (3, 2, vector.double().numpy()),
+        (torch.tensor([[3.0]]), torch.tensor([[2.0]]), vector[None]),
+    ]:
         got = read_feedback({FEEDBACK_TOKEN: token, FEEDBACK_VECTOR: vec, FEEDBACK_ARM: arm}, 1, torch.device("cpu"))
         assert got.same_as(expected)
-    batch = read_feedback({FEEDBACK_TOKEN: torch.tensor([[0], [3]]), FEEDBACK_VECTOR: torch.stack([vector, vector])},
-                          2, torch.device("cpu"))
+    batch = read_feedback(
+        {FEEDBACK_TOKEN: torch.tensor([[0], [3]]), FEEDBACK_VECTOR: torch.stack([vector, vector])},
+        2,
+        torch.device("cpu"),
+    )
     assert batch.token.tolist() == [0, 3] and batch.vector.shape == (2, 6)
 
 
@@ -311,18 +375,26 @@ def test_feedback_of_the_wrong_type_or_shape_is_refused_where_it_is_made(kwargs,
 def _nan_state_batch(pre) -> dict:
     state = torch.zeros(STATE_DIM)
     state[3] = float("nan")
-    return pre({"observation.state": state, "observation.environment_state": torch.zeros(ENV_DIM),
-                **{k: torch.from_numpy(v) for k, v in feedback_frame("none").items()}})
+    return pre(
+        {
+            "observation.state": state,
+            "observation.environment_state": torch.zeros(ENV_DIM),
+            **{k: torch.from_numpy(v) for k, v in feedback_frame("none").items()},
+        }
+    )
 
 
 @pytest.mark.parametrize("cls", [ActOrpaPolicy, ActIkPolicy], ids=["act_orpa", "act_ik"])
 @pytest.mark.parametrize("call", ["select_action", "predict_action_chunk"])
 def test_a_nan_observation_is_refused_with_an_error_naming_it_instead_of_a_nan_action(made, cls, call):
     policy = cls.from_pretrained(made[cls.name], config=PreTrainedConfig.from_pretrained(made[cls.name]))
-    pre, _ = make_act_orpa_pre_post_processors(policy.config)
+    pre, _ = make_pre_post_processors(policy.config, pretrained_path=str(made[cls.name]))
     policy.reset()
-    with pytest.raises(NonFiniteActionError, match=rf"{cls.name} computed a non-finite action for sample\(s\) \[0\]"
-                                                    r".*NaN or inf in \['observation.state'\]; fix what sends it"):
+    with pytest.raises(
+        NonFiniteActionError,
+        match=rf"{cls.name} computed a non-finite action for sample\(s\) \[0\]"
+        r".*NaN or inf in \['observation.state'\]; fix what sends it",
+    ):
         getattr(policy, call)(_nan_state_batch(pre))
     finite = pre({"observation.state": torch.zeros(STATE_DIM), "observation.environment_state": torch.zeros(ENV_DIM)})
     assert torch.isfinite(getattr(policy, call)(finite)).all()  # the next observation is planned afresh
@@ -333,8 +405,11 @@ def test_nan_weights_with_a_finite_observation_point_at_the_checkpoint(made):
     pre, _ = make_act_orpa_pre_post_processors(policy.config)
     with torch.no_grad():
         policy.updater.head.bias.fill_(float("nan"))
-    obs = {"observation.state": torch.zeros(STATE_DIM), "observation.environment_state": torch.zeros(ENV_DIM),
-           **{k: torch.from_numpy(v) for k, v in Feedback.directional("too_left", 0.02).as_frame().items()}}
+    obs = {
+        "observation.state": torch.zeros(STATE_DIM),
+        "observation.environment_state": torch.zeros(ENV_DIM),
+        **{k: torch.from_numpy(v) for k, v in Feedback.directional("too_left", 0.02).as_frame().items()},
+    }
     policy.reset()
     with pytest.raises(NonFiniteActionError, match="its observation is finite, so the checkpoint's weights"):
         policy.select_action(pre(obs))

@@ -12,14 +12,18 @@ import pytest
 from lerobot.datasets import LeRobotDataset
 
 from factories import make_tiny_act
-from lerobot_orpa.feedback import FEEDBACK_ARM, FEEDBACK_TOKEN, FEEDBACK_VECTOR, TOKEN_ID
+from lerobot_orpa.core.feedback import FEEDBACK_ARM, FEEDBACK_TOKEN, FEEDBACK_VECTOR, TOKEN_ID
 from lerobot_orpa.robots.aloha_sim import ACTION_KEYS, episode_object_pose
 
 pytestmark = pytest.mark.slow
 
 BIN = Path(sys.executable).parent
 ENV = {  # on top of os.environ as it is when the test runs (conftest's TMPDIR)
-    "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl", "WANDB_MODE": "disabled", "DISPLAY": ""}
+    "HF_HUB_OFFLINE": "1",
+    "MUJOCO_GL": "egl",
+    "WANDB_MODE": "disabled",
+    "DISPLAY": "",
+}
 EVENTS = [
     {"episode": 0, "step": 5, "token": "too_left", "magnitude": 0.02, "arm": "left"},
     {"episode": 0, "step": 12, "key": "a"},  # the same word again: one 1 cm step more
@@ -69,9 +73,14 @@ def record_args(tmp_path: Path, *extra: str) -> list[str]:
 
 
 def record(tmp_path: Path, *extra: str) -> subprocess.CompletedProcess:
-    return subprocess.run([str(BIN / "lerobot-orpa-record"), *record_args(tmp_path, *extra)],
-                          env={**os.environ, **ENV}, capture_output=True, text=True, timeout=600,
-                          stdin=subprocess.DEVNULL)
+    return subprocess.run(
+        [str(BIN / "lerobot-orpa-record"), *record_args(tmp_path, *extra)],
+        env={**os.environ, **ENV},
+        capture_output=True,
+        text=True,
+        timeout=600,
+        stdin=subprocess.DEVNULL,
+    )
 
 
 def refused_in_process(tmp_path: Path, monkeypatch, capsys, *extra: str) -> str:
@@ -125,17 +134,19 @@ def test_everything_lerobot_record_writes_is_there_and_episodes_follow_the_seed(
     for episode in (0, 1):
         first = ds[int(ds.meta.episodes["dataset_from_index"][episode])]
         np.testing.assert_allclose(
-            first["observation.environment_state"].numpy(), episode_object_pose("AlohaTransferCube-v0", 7, episode),
+            first["observation.environment_state"].numpy(),
+            episode_object_pose("AlohaTransferCube-v0", 7, episode),
             atol=1e-5,
         )
         assert first["task"] == "transfer the cube"
-    assert not list(recorded.parent.glob(".ds.partial-*"))
+    assert sorted(p.name for p in recorded.parent.iterdir()) == ["ds", "events.jsonl"]  # no staging folder, no lock
 
 
 def test_a_failed_session_leaves_no_dataset(tmp_path, monkeypatch, capsys):
-    assert "--feedback.path" in refused_in_process(tmp_path, monkeypatch, capsys,
-                                                   f"--feedback.path={tmp_path / 'missing.jsonl'}")
-    assert not (tmp_path / "ds").exists() and not list(tmp_path.glob(".ds.partial-*"))
+    assert "--feedback.path" in refused_in_process(
+        tmp_path, monkeypatch, capsys, f"--feedback.path={tmp_path / 'missing.jsonl'}"
+    )
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["events.jsonl"]
 
 
 def test_an_unmapped_key_in_the_events_file_stops_the_session_before_it_records(tmp_path, monkeypatch, capsys):
@@ -144,7 +155,7 @@ def test_an_unmapped_key_in_the_events_file_stops_the_session_before_it_records(
     err = refused_in_process(tmp_path, monkeypatch, capsys, f"--feedback.path={events}")
     assert f"error: {events}:3: key 'x' is not mapped" in err, err[-4000:]
     assert "Traceback" not in err
-    assert not (tmp_path / "ds").exists() and not list(tmp_path.glob(".ds.partial-*"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.jsonl", "events.jsonl"]
 
 
 def test_the_recorded_dataset_trains_act_orpa(recorded, tmp_path, monkeypatch):
@@ -153,12 +164,25 @@ def test_the_recorded_dataset_trains_act_orpa(recorded, tmp_path, monkeypatch):
 
     base = make_tiny_act(tmp_path / "act", image_shape=(3, 24, 32), env_dim=7)
     out = tmp_path / "train"
-    monkeypatch.setattr(sys, "argv", [
-        "lerobot-train", "--policy.type=act_orpa", f"--policy.base_policy_path={base}",
-        "--dataset.repo_id=local/orpa_feedback", f"--dataset.root={recorded}", "--policy.push_to_hub=false",
-        f"--output_dir={out}", "--policy.device=cpu", "--steps=2", "--batch_size=2", "--num_workers=0",
-        "--save_freq=2", "--log_freq=1",
-    ])
+    monkeypatch.setattr(
+        sys,
+        "argv",
+        [
+            "lerobot-train",
+            "--policy.type=act_orpa",
+            f"--policy.base_policy_path={base}",
+            "--dataset.repo_id=local/orpa_feedback",
+            f"--dataset.root={recorded}",
+            "--policy.push_to_hub=false",
+            f"--output_dir={out}",
+            "--policy.device=cpu",
+            "--steps=2",
+            "--batch_size=2",
+            "--num_workers=0",
+            "--save_freq=2",
+            "--log_freq=1",
+        ],
+    )
     monkeypatch.chdir(tmp_path)
     main()
     assert (out / "checkpoints" / "last" / "pretrained_model" / "model.safetensors").is_file()

@@ -10,6 +10,7 @@ import pytest
 from lerobot.robots.utils import make_robot_from_config
 from lerobot.teleoperators.utils import make_teleoperator_from_config
 
+from lerobot_orpa.errors import OrpaError
 from lerobot_orpa.robots import AlohaSimRobotConfig
 from lerobot_orpa.robots.aloha_sim import ACTION_KEYS, episode_object_pose
 from lerobot_orpa.sim import scripted_trajectory
@@ -58,7 +59,7 @@ def test_an_incomplete_action_is_refused_by_name(robot):
 def test_the_sim_starts_its_next_episode_after_episode_steps():
     robot = make_robot_from_config(AlohaSimRobotConfig(cameras=[], episode_steps=3))
     robot.connect()
-    action = {k: v for k, v in robot.get_observation().items()}
+    action = dict(robot.get_observation())
     for _ in range(3):
         robot.send_action(action)
     assert (robot.episode, robot.step_index) == (1, 0)
@@ -75,7 +76,7 @@ def test_the_sim_starts_its_next_episode_after_episode_steps():
     ],
 )
 def test_bad_robot_config_names_the_flag(kwargs, message):
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(OrpaError, match=message):
         AlohaSimRobotConfig(**kwargs)
 
 
@@ -83,13 +84,16 @@ def test_scripted_teleop_replays_the_demo_of_the_robots_episode():
     teleop = make_teleoperator_from_config(AlohaSimScriptedTeleopConfig(seed=3, episode_steps=5))
     teleop.connect()
     demo = scripted_trajectory(TASK, episode_object_pose(TASK, 3, 0))
+
     def vector(action):
         return [action[k] for k in ACTION_KEYS]
 
     np.testing.assert_allclose([vector(teleop.get_action()) for _ in range(4)], demo[:4])
     teleop.get_action()  # step 5 ends episode 0
     assert teleop.episode == 1
-    np.testing.assert_allclose(vector(teleop.get_action()), scripted_trajectory(TASK, episode_object_pose(TASK, 3, 1))[0])
+    np.testing.assert_allclose(
+        vector(teleop.get_action()), scripted_trajectory(TASK, episode_object_pose(TASK, 3, 1))[0]
+    )
 
 
 @pytest.mark.slow
@@ -97,9 +101,20 @@ def test_stock_lerobot_teleoperate_finds_and_drives_the_sim_headless():
     """lerobot discovers our types through the lerobot_policy_act_orpa distribution, in a fresh process."""
     env = {**os.environ, "MUJOCO_GL": "egl", "HF_HUB_OFFLINE": "1", "DISPLAY": ""}
     out = subprocess.run(
-        [str(BIN / "lerobot-teleoperate"), "--robot.type=aloha_sim", "--robot.cameras=[]",
-         "--teleop.type=aloha_sim_scripted", "--fps=50", "--teleop_time_s=1", "--display_data=false"],
-        capture_output=True, text=True, env=env, timeout=300, stdin=subprocess.DEVNULL,
+        [
+            str(BIN / "lerobot-teleoperate"),
+            "--robot.type=aloha_sim",
+            "--robot.cameras=[]",
+            "--teleop.type=aloha_sim_scripted",
+            "--fps=50",
+            "--teleop_time_s=1",
+            "--display_data=false",
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+        stdin=subprocess.DEVNULL,
     )
     assert out.returncode == 0, out.stderr[-3000:]
     assert "Teleop loop time" in out.stdout + out.stderr

@@ -18,20 +18,23 @@ from lerobot.policies.act.modeling_act import ACTPolicy
 from lerobot.policies.factory import make_pre_post_processors
 
 from factories import make_tiny_act
+from lerobot_orpa.core.feedback import FEEDBACK_TOKEN, TOKEN_ID
 from lerobot_orpa.devices import MagnitudeSteps, parse_events
 from lerobot_orpa.devices.scripted import ScriptedFeedbackDevice
-from lerobot_orpa.feedback import FEEDBACK_TOKEN, TOKEN_ID
 from lerobot_orpa.policies.act_orpa.configuration_act_orpa import ActOrpaConfig
 from lerobot_orpa.policies.act_orpa.modeling_act_orpa import ActOrpaPolicy
 from lerobot_orpa.policies.act_orpa.processor_act_orpa import make_act_orpa_pre_post_processors
 from lerobot_orpa.policies.frozen_base import act_config_from_dict
-from lerobot_orpa.scripts.rollout import OrpaRolloutConfig, run_rollout
+from lerobot_orpa.session.rollout import OrpaRolloutConfig, rollout
 
 pytestmark = pytest.mark.slow
 
 BIN = Path(sys.executable).parent
 ENV = {  # on top of os.environ as it is when the test runs (conftest's TMPDIR)
-    "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl", "DISPLAY": ""}
+    "HF_HUB_OFFLINE": "1",
+    "MUJOCO_GL": "egl",
+    "DISPLAY": "",
+}
 CLAMP = 0.05
 FEEDBACK_STEP = 10
 
@@ -101,12 +104,21 @@ def test_too_left_changes_the_next_action_by_the_clamped_residual(checkpoints, t
     events = tmp_path / "events.jsonl"
     events.write_text(json.dumps({"step": FEEDBACK_STEP, "token": "too_left", "magnitude": 0.02, "arm": "left"}))
     proc = subprocess.run(
-        [str(BIN / "lerobot-orpa-rollout"), *rollout_args(orpa, tmp_path / "ds"),
-         "--feedback.type=scripted", f"--feedback.path={events}"],
-        env={**os.environ, **ENV}, capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL,
+        [
+            str(BIN / "lerobot-orpa-rollout"),
+            *rollout_args(orpa, tmp_path / "ds"),
+            "--feedback.type=scripted",
+            f"--feedback.path={events}",
+        ],
+        env={**os.environ, **ENV},
+        capture_output=True,
+        text=True,
+        timeout=600,
+        stdin=subprocess.DEVNULL,
     )
     assert proc.returncode == 0, proc.stderr[-4000:]
     assert "acted on at step 10: 0 actions missed it" in proc.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ds", "events.jsonl"]  # no staging folder, no lock
     ds, actions, tokens = load(tmp_path / "ds")
     assert len(ds) > FEEDBACK_STEP + 5
     assert (tokens[:FEEDBACK_STEP] == TOKEN_ID["none"]).all() and (tokens[FEEDBACK_STEP:] == TOKEN_ID["too_left"]).all()
@@ -124,8 +136,10 @@ def test_a_bad_events_file_stops_the_rollout_before_the_policy_is_loaded(tmp_pat
     events = tmp_path / "events.jsonl"
     events.write_text('{"step": 1, "token": "too_left"}\n{"step": 9, "token": "too_left", "magnitude": -0.02}\n')
     # the policy does not exist: loading it would fail first
-    monkeypatch.setattr(sys, "argv", ["lerobot-orpa-rollout", *rollout_args(tmp_path / "no_such_policy", tmp_path / "ds"),
-                                      "--feedback.type=scripted", f"--feedback.path={events}"])
+    argv = rollout_args(tmp_path / "no_such_policy", tmp_path / "ds")
+    monkeypatch.setattr(
+        sys, "argv", ["lerobot-orpa-rollout", *argv, "--feedback.type=scripted", f"--feedback.path={events}"]
+    )
     monkeypatch.setattr(logging.getLogger(), "handlers", [])  # as in a new process: none left by earlier tests
     with pytest.raises(SystemExit) as stop:
         main()
@@ -152,7 +166,7 @@ def test_a_device_failure_mid_run_falls_back_to_plain_act_and_is_logged(checkpoi
     cfg = draccus.parse(OrpaRolloutConfig, args=filter_path_args(["policy"], argv))
     device = BrokenDevice(events=parse_events('{"step": 5, "token": "too_left"}', "test", MagnitudeSteps()))
     with caplog.at_level(logging.INFO):
-        engine = run_rollout(cfg, device=device)
+        engine = rollout(cfg, device=device)
     assert device.failed and engine.step > 20
     assert "operator feedback device failed (OSError: input/output error)" in caplog.text
     ds, actions, tokens = load(tmp_path / "ds")

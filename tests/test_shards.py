@@ -10,19 +10,21 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import test_benchmark
-from factories import make_tiny_act
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+import test_benchmark
+from factories import make_tiny_act
 from lerobot_orpa.benchmark.config import BenchmarkConfig, TaskCheckpoints
 from lerobot_orpa.benchmark.merge import merge_results
 from lerobot_orpa.benchmark.run import run_benchmark
+from lerobot_orpa.core.tasks import TRANSFER_CUBE, sample_object_pose
+from lerobot_orpa.data.demos import DemosConfig, record_demos
+from lerobot_orpa.data.generate import PerturbConfig, SourceConfig, perturb
 from lerobot_orpa.data.merge import merge_shards
-from lerobot_orpa.errors import ConfigError
-from lerobot_orpa.scripts import sim_record as sr
-from lerobot_orpa.scripts.perturb import PerturbConfig, SourceConfig, perturb
-from lerobot_orpa.shard import ShardConfig, shard_range
-from lerobot_orpa.sim import TRANSFER_CUBE, sample_object_pose
+from lerobot_orpa.data.source import EPISODE_RECORD, RUN_RECORD
+from lerobot_orpa.data.staging import OverlapError
+from lerobot_orpa.errors import ConfigError, OutputExistsError
+from lerobot_orpa.shard import ShardConfig, ShardFolderError, shard_range
 from lerobot_orpa.sim import scripted as scripted_module
 
 BIN = Path(sys.executable).parent
@@ -43,7 +45,7 @@ def assert_same_dataset(a: Path, b: Path, repo_id: str) -> None:
     assert fa.keys() == fb.keys()
     for key in fa:
         np.testing.assert_array_equal(fa[key], fb[key], err_msg=key)
-    assert lines(a / sr.EPISODE_RECORD) == lines(b / sr.EPISODE_RECORD)
+    assert lines(a / EPISODE_RECORD) == lines(b / EPISODE_RECORD)
 
 
 def test_slices_are_contiguous_balanced_and_cover_every_item():
@@ -74,9 +76,10 @@ def demos(tmp_path_factory):
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(scripted_module, "replay", replay)
         base = {"task": TRANSFER_CUBE, "repo_id": "local/demos", "num_episodes": 3, "seed": 3}
-        whole = sr.sim_record(sr.SimRecordConfig(**base, root=str(tmp / "whole")))
-        shards = [sr.sim_record(sr.SimRecordConfig(**base, root=str(tmp / f"shard{i}"), shard=ShardConfig(i, 2)))
-                  for i in range(2)]
+        whole = record_demos(DemosConfig(**base, root=str(tmp / "whole")))
+        shards = [
+            record_demos(DemosConfig(**base, root=str(tmp / f"shard{i}"), shard=ShardConfig(i, 2))) for i in range(2)
+        ]
     merged = merge_shards(shards, "local/demos", tmp / "merged")
     return whole, shards, merged
 
@@ -84,25 +87,52 @@ def demos(tmp_path_factory):
 def test_sim_record_shards_merge_into_the_unsharded_dataset(demos):
     whole, shards, merged = demos
     assert [LeRobotDataset("local/demos", root=s).num_episodes for s in shards] == [1, 2]
-    assert [r["seed"] for r in lines(shards[1] / sr.EPISODE_RECORD)] == [5, 6]  # seed 3 is shard 0's, 4 fails
+    assert [r["seed"] for r in lines(shards[1] / EPISODE_RECORD)] == [5, 6]  # seed 3 is shard 0's, 4 fails
     assert_same_dataset(whole, merged, "local/demos")
-    run_whole, run_merged = (json.loads((d / sr.RUN_RECORD).read_text()) for d in (whole, merged))
+    run_whole, run_merged = (json.loads((d / RUN_RECORD).read_text()) for d in (whole, merged))
     assert run_merged["seeds_kept"] == run_whole["seeds_kept"] == [3, 5, 6]
     assert run_merged["seeds_failed"] == run_whole["seeds_failed"] == [FAILING_SEED]
     assert {**run_merged["config"], "root": None} == {**run_whole["config"], "root": None}
 
 
+def merge_cli(monkeypatch, *flags: str) -> None:
+    """lerobot-orpa-merge's own entry point and parser, in this process."""
+    from lerobot_orpa.scripts.merge import main
+
+    with monkeypatch.context() as mp:
+        mp.setattr(sys, "argv", ["lerobot-orpa-merge", *flags])
+        main()
+
+
+def test_the_merge_cli_joins_dataset_shards_and_refuses_what_it_cannot_merge(demos, tmp_path, monkeypatch, capsys):
+    whole, shards, _ = demos
+    merge_cli(monkeypatch, f"--shards=[{shards[0]},{shards[1]}]", "--repo_id=local/demos", f"--root={tmp_path / 'm'}")
+    assert_same_dataset(whole, tmp_path / "m", "local/demos")
+    with pytest.raises(SystemExit) as refused:  # as the flags are parsed
+        merge_cli(monkeypatch, "--shards=[]", f"--root={tmp_path / 'x'}")
+    assert refused.value.code == 1 and "error: --shards is empty" in capsys.readouterr().err
+    for flags, message in [
+        ([f"--shards=[{tmp_path}]", "--repo_id=local/demos"], r"--shards\[0\]=.* is neither a LeRobotDataset"),
+        ([f"--shards=[{shards[0]},{shards[1]}]"], "--repo_id is required for datasets"),
+    ]:
+        with pytest.raises(SystemExit, match=f"^lerobot-orpa-merge: error: {message}"):  # once the run starts
+            merge_cli(monkeypatch, *flags, f"--root={tmp_path / 'x'}")
+    assert not (tmp_path / "x").exists()
+
+
 def test_merge_refuses_what_it_must_not_touch(demos, tmp_path):
     whole, shards, merged = demos
     before = sorted(p.name for p in merged.rglob("*"))
-    with pytest.raises(FileExistsError, match="--overwrite"):
+    with pytest.raises(OutputExistsError, match="--overwrite"):
         merge_shards(shards, "local/demos", merged)
     assert sorted(p.name for p in merged.rglob("*")) == before
-    with pytest.raises(ValueError, match=r"is, contains or is inside --shards\[0\]"):
+    with pytest.raises(OverlapError, match=r"is, contains or is inside --shards\[0\]"):
         merge_shards(shards, "local/demos", shards[0], overwrite=True)
-    with pytest.raises(ValueError, match=r"--shards\[0\]=.*shard1 is shard 1; give the folders in --shard.index order"):
+    with pytest.raises(
+        ShardFolderError, match=r"--shards\[0\]=.*shard1 is shard 1; give the folders in --shard.index order"
+    ):
         merge_shards(shards[::-1], "local/demos", tmp_path / "out")
-    with pytest.raises(ValueError, match=r"whole run \(--shard.count=1\), not a shard"):
+    with pytest.raises(ShardFolderError, match=r"whole run \(--shard.count=1\), not a shard"):
         merge_shards([whole, shards[1]], "local/demos", tmp_path / "out")
     assert not (tmp_path / "out").exists()
 
@@ -112,15 +142,23 @@ def test_perturb_shards_merge_into_the_unsharded_corrective_dataset(demos, tmp_p
     source = demos[0]
 
     def run(root, **kw):
-        return perturb(PerturbConfig(source=SourceConfig("local/demos", str(source)), repo_id="local/corrective",
-                                     root=str(tmp_path / root), good_fraction=0.34, seed=1, **kw))
+        return perturb(
+            PerturbConfig(
+                source=SourceConfig("local/demos", str(source)),
+                repo_id="local/corrective",
+                root=str(tmp_path / root),
+                good_fraction=0.34,
+                seed=1,
+                **kw,
+            )
+        )
 
     whole = run("whole")
     shards = [run(f"shard{i}", shard=ShardConfig(i, 2)) for i in range(2)]
-    assert [r["episode_index"] for r in lines(shards[1] / sr.EPISODE_RECORD)] == [0, 1]
+    assert [r["episode_index"] for r in lines(shards[1] / EPISODE_RECORD)] == [0, 1]
     merged = merge_shards(shards, "local/corrective", tmp_path / "merged")
     assert_same_dataset(whole, merged, "local/corrective")
-    records = lines(merged / sr.EPISODE_RECORD)
+    records = lines(merged / EPISODE_RECORD)
     assert [r["episode_index"] for r in records] == [0, 1, 2]
     assert [r["source_seed"] for r in records] == [3, 5, 6]
     assert {r["word"] for r in records} - {"good"}  # perturbed episodes are in it, not only `good` ones
@@ -134,10 +172,19 @@ def test_benchmark_shards_merge_into_the_unsharded_results(tmp_path):
     orpa = test_benchmark.make_orpa(act, tmp_path / "orpa", "discrete")
 
     def cfg(out, **kw):
-        return BenchmarkConfig(tasks=[TaskCheckpoints(task, {"act": str(act), "orpa_discrete": str(orpa)})],
-                               conditions=["action_offset"], quick=True, n_episodes=3, batch_size=2,
-                               episode_length=40, max_episodes_rendered=3, video_height=48, video_width=64,
-                               output_dir=str(tmp_path / out), **kw)
+        return BenchmarkConfig(
+            tasks=[TaskCheckpoints(task, {"act": str(act), "orpa_discrete": str(orpa)})],
+            conditions=["action_offset"],
+            quick=True,
+            n_episodes=3,
+            batch_size=2,
+            episode_length=40,
+            max_episodes_rendered=3,
+            video_height=48,
+            video_width=64,
+            output_dir=str(tmp_path / out),
+            **kw,
+        )
 
     whole = run_benchmark(cfg("whole"))
     shards = [run_benchmark(cfg(f"shard{i}", shard=ShardConfig(i, 2))) for i in range(2)]
@@ -147,10 +194,14 @@ def test_benchmark_shards_merge_into_the_unsharded_results(tmp_path):
     results = {d: json.loads((d / "results.json").read_text()) for d in (whole, merged)}
     assert results[merged]["rows"] == results[whole]["rows"]
     assert [r["seeds"] for r in results[merged]["rows"]] == [[100_000, 100_002]] * 4
-    cells = {d: [(c["fingerprint"], c["row"], c["episodes"]) for c in lines(d / "cells.jsonl")] for d in (whole, merged)}
+    cells = {
+        d: [(c["fingerprint"], c["row"], c["episodes"]) for c in lines(d / "cells.jsonl")] for d in (whole, merged)
+    }
     assert cells[merged] == cells[whole]
     assert (merged / "table.txt").read_text() == (whole / "table.txt").read_text()
-    videos = {d: {str(p.relative_to(d)): p.read_bytes() for p in (d / "videos").rglob("*.mp4")} for d in (whole, merged)}
+    videos = {
+        d: {str(p.relative_to(d)): p.read_bytes() for p in (d / "videos").rglob("*.mp4")} for d in (whole, merged)
+    }
     assert len(videos[whole]) == 4 * 3 and videos[merged] == videos[whole]
     run = {d: json.loads((d / "run.json").read_text()) for d in (whole, merged)}
     assert run[merged]["by_magnitude"] == run[whole]["by_magnitude"]
@@ -161,13 +212,27 @@ def test_bad_shard_flags_are_named_by_the_real_clis(demos, tmp_path):
     """An index outside the count (refused as the flags are parsed) and more shards than episodes."""
     env = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl"}
     commands = {
-        "sim-record": [str(BIN / "lerobot-orpa-sim-record"), "--repo_id=local/x", f"--root={tmp_path / 'x'}",
-                       "--shard.index=2", "--shard.count=2"],
-        "perturb": [str(BIN / "lerobot-orpa-perturb"), "--source.repo_id=local/demos", f"--source.root={demos[0]}",
-                    "--repo_id=local/y", f"--root={tmp_path / 'y'}", "--shard.index=0", "--shard.count=4"],
+        "sim-record": [
+            str(BIN / "lerobot-orpa-sim-record"),
+            "--repo_id=local/x",
+            f"--root={tmp_path / 'x'}",
+            "--shard.index=2",
+            "--shard.count=2",
+        ],
+        "perturb": [
+            str(BIN / "lerobot-orpa-perturb"),
+            "--source.repo_id=local/demos",
+            f"--source.root={demos[0]}",
+            "--repo_id=local/y",
+            f"--root={tmp_path / 'y'}",
+            "--shard.index=0",
+            "--shard.count=4",
+        ],
     }
-    procs = {name: subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-             for name, cmd in commands.items()}
+    procs = {
+        name: subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        for name, cmd in commands.items()
+    }
     out = {name: (proc.communicate(timeout=300)[1], proc.returncode) for name, proc in procs.items()}
     assert out["sim-record"][1] == 1
     assert "error: --shard.index=2 is outside 0..1 for --shard.count=2" in out["sim-record"][0]

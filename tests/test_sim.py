@@ -3,16 +3,10 @@
 import numpy as np
 import pytest
 
-from lerobot_orpa.sim import (
-    INSERTION,
-    PHASES,
-    TASKS,
-    TRANSFER_CUBE,
-    AlohaSim,
-    EEPerturbation,
-    sample_object_pose,
-    scripted_trajectory,
-)
+from lerobot_orpa.core import Fault
+from lerobot_orpa.core.tasks import INSERTION, PHASES, TASKS, TRANSFER_CUBE, sample_object_pose
+from lerobot_orpa.errors import OrpaError
+from lerobot_orpa.sim import AlohaSim, EEPerturbation, scripted_trajectory
 from lerobot_orpa.sim.scripted import replay
 
 
@@ -113,7 +107,7 @@ def test_perturbation_offsets_the_arm_and_keeps_the_timing():
     pose = sample_object_pose(task, np.random.default_rng(2))
     ref = scripted_trajectory(task, pose)
     start = dict(PHASES[task])["descend"]
-    pert = EEPerturbation("right", np.array([-0.03, 0, 0, 0, 0, 0]), start_step=start)
+    pert = EEPerturbation(Fault("too_left", 0.03, "right"), start_step=start)
     bad = scripted_trajectory(task, pose, pert)
     np.testing.assert_array_equal(bad[: start - 1], ref[: start - 1])
     sims = []
@@ -133,7 +127,7 @@ def test_a_perturbed_plan_moves_the_other_arm_as_in_the_reference():
     task = TRANSFER_CUBE
     pose = sample_object_pose(task, np.random.default_rng(0))
     ref = scripted_trajectory(task, pose)
-    bad = scripted_trajectory(task, pose, EEPerturbation("right", np.array([0, 0.03, 0, 0, 0, 0])))
+    bad = scripted_trajectory(task, pose, EEPerturbation(Fault("too_far", 0.03, "right")))
     assert np.abs(bad[:, 7:13] - ref[:, 7:13]).max() > 0.05
     assert np.abs(bad[:, :6] - ref[:, :6]).max() < 0.1
 
@@ -164,11 +158,11 @@ def test_the_idle_left_arm_takes_a_different_path_in_each_transfer_demo():
         (lambda: AlohaSim(TRANSFER_CUBE, render_quality="best"), "render_quality"),
         (lambda: AlohaSim(TRANSFER_CUBE).reset(np.zeros(14)), "object_pose"),
         (lambda: sample_object_pose("x", np.random.default_rng(0)), "unknown task"),
-        (lambda: EEPerturbation("middle", np.zeros(6)), "arm"),
-        (lambda: EEPerturbation("left", np.zeros(3)), "offset"),
-        (lambda: EEPerturbation("left", np.zeros(6), start_step=400), "start_step"),
+        (lambda: EEPerturbation(Fault("too_left", 0.03, "middle")), "arm"),
+        (lambda: EEPerturbation(Fault("too_left", float("nan"), "left")), "size"),
+        (lambda: EEPerturbation(Fault("too_left", 0.03, "left"), start_step=400), "start_step"),
     ],
 )
 def test_bad_input_names_the_field(call, match):
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(OrpaError, match=match):
         call()

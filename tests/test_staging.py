@@ -11,10 +11,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-from lerobot_orpa.data.staging import staged_root
+from lerobot_orpa.data.staging import RootInUseError, staged_root
+from lerobot_orpa.errors import OutputExistsError
 from test_ordered_pool import alive, children, descendants, wait_for
 from test_perturb import make_demo
 
@@ -33,7 +35,7 @@ def kept_path(message: str) -> Path:
 @pytest.mark.parametrize("overwrite", [False, True])
 def test_a_root_made_while_the_run_writes_is_left_alone_and_the_dataset_kept_beside_it(tmp_path, overwrite):
     root = tmp_path / "out"
-    with pytest.raises(FileExistsError, match=r"--root=.*out appeared while this run was writing it") as error:
+    with pytest.raises(OutputExistsError, match=r"--root=.*out appeared while this run was writing it") as error:
         with staged_root(root, overwrite) as (dataset, _):
             write(dataset)
             root.mkdir()
@@ -51,7 +53,7 @@ def test_overwrite_replaces_only_the_root_that_was_there_at_the_start(tmp_path):
     with staged_root(root, overwrite=True) as (dataset, _):
         write(dataset, "first")
     assert [p.name for p in root.iterdir()] == ["data.txt"]
-    with pytest.raises(FileExistsError, match="appeared while this run was writing it") as error:
+    with pytest.raises(OutputExistsError, match="appeared while this run was writing it") as error:
         with staged_root(root, overwrite=True) as (dataset, _):
             write(dataset, "second")
             shutil.rmtree(root)  # another program replaces the root mid-run
@@ -65,11 +67,44 @@ def test_a_second_run_on_a_root_being_written_fails_at_once_and_leaves_the_first
     root = tmp_path / "out"
     with staged_root(root, overwrite=False) as (dataset, _):
         write(dataset, "first")
-        with pytest.raises(RuntimeError, match=r"--root=.*out is being written by another run"):
+        with pytest.raises(RootInUseError, match=r"--root=.*out is being written by another run"):
             with staged_root(root, overwrite=True) as (other, _):
                 write(other, "second")
     assert (root / "data.txt").read_text() == "first"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_a_failed_session_keeps_its_saved_episodes_beside_the_root_and_names_them(tmp_path, caplog):
+    """keep_failed (a person's recording): a failure after an episode was saved moves the dataset to a visible
+    folder the log names; one that saved none leaves nothing; the root is never made either way."""
+    root = tmp_path / "rec"
+    with (
+        pytest.raises(OSError, match="robot lost"),
+        staged_root(root, None, "--dataset.root", keep_failed=True) as (dataset, _),
+    ):
+        ds = LeRobotDataset.create(
+            "test/rec", 50, {"x": {"dtype": "float32", "shape": (1,), "names": None}}, root=dataset
+        )
+        ds.add_frame({"x": np.zeros(1, np.float32), "task": "t"})
+        ds.save_episode()
+        ds.finalize()
+        raise OSError("robot lost")
+    (kept,) = tmp_path.glob("rec.failed-*")
+    assert f"its 1 saved episodes are kept at {kept}" in caplog.text
+    assert LeRobotDataset("test/rec", root=kept).num_episodes == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == [kept.name]
+    with pytest.raises(OSError), staged_root(root, None, "--dataset.root", keep_failed=True) as (dataset, _):
+        dataset.mkdir()
+        raise OSError("robot lost before the first episode ended")
+    assert sorted(p.name for p in tmp_path.iterdir()) == [kept.name]
+
+
+def test_a_session_never_replaces_a_root(tmp_path):
+    (tmp_path / "rec").mkdir()
+    with pytest.raises(OutputExistsError, match=r"--dataset.root=.*rec already exists; pick another --dataset.root$"):
+        with staged_root(tmp_path / "rec", None, "--dataset.root") as (dataset, _):
+            write(dataset)
+    assert list((tmp_path / "rec").iterdir()) == []
 
 
 def test_the_next_run_removes_the_temporaries_of_a_killed_run_and_no_others(tmp_path):
@@ -106,8 +141,15 @@ def started():
 
 def command(cli: str, root: Path, demo: Path, *flags: str) -> list[str]:
     if cli == "perturb":
-        return [str(BIN / "lerobot-orpa-perturb"), "--source.repo_id=test/demo", f"--source.root={demo}",
-                "--repo_id=test/corrective", f"--root={root}", "--mode=kinematic", *flags]
+        return [
+            str(BIN / "lerobot-orpa-perturb"),
+            "--source.repo_id=test/demo",
+            f"--source.root={demo}",
+            "--repo_id=test/corrective",
+            f"--root={root}",
+            "--mode=kinematic",
+            *flags,
+        ]
     return [str(BIN / "lerobot-orpa-sim-record"), "--repo_id=test/demos", f"--root={root}", "--num_episodes=1", *flags]
 
 
@@ -156,8 +198,9 @@ def wait_gone(family: list[int], what: str) -> None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("cli", ["perturb", "sim-record"])
-def test_a_killed_run_leaves_no_process_and_the_next_run_removes_its_temporaries(cli, demo, tmp_path, started,
-                                                                                   monkeypatch):
+def test_a_killed_run_leaves_no_process_and_the_next_run_removes_its_temporaries(
+    cli, demo, tmp_path, started, monkeypatch
+):
     root = tmp_path / "out"
     many = ["--episodes_per_demo=20"] if cli == "perturb" else []
     run = start(started, command(cli, root, demo, "--num_workers=1", *many))
@@ -178,8 +221,12 @@ def test_a_killed_run_leaves_no_process_and_the_next_run_removes_its_temporaries
 def test_ctrl_c_stops_a_run_with_workers_and_leaves_nothing(demo, tmp_path, started):
     root, log = tmp_path / "w" / "out", tmp_path / "stderr.txt"
     with open(log, "w") as stderr:  # a terminal's Ctrl-C signals the whole (own) process group
-        run = start(started, command("perturb", root, demo, "--num_workers=1", "--episodes_per_demo=20"),
-                    stderr=stderr, start_new_session=True)
+        run = start(
+            started,
+            command("perturb", root, demo, "--num_workers=1", "--episodes_per_demo=20"),
+            stderr=stderr,
+            start_new_session=True,
+        )
     wait_for(lambda: worker(run.pid), "the run's worker")
     family = descendants(run.pid)
     wait_for(lambda: "| 1/20" in log.read_text(), "the first episode to be written (tqdm's 1/20)")
@@ -191,8 +238,9 @@ def test_ctrl_c_stops_a_run_with_workers_and_leaves_nothing(demo, tmp_path, star
 
 
 @pytest.mark.slow
-def test_of_two_runs_on_one_root_the_second_fails_clearly_and_the_first_writes_it_whole(demo, tmp_path, started,
-                                                                                         monkeypatch):
+def test_of_two_runs_on_one_root_the_second_fails_clearly_and_the_first_writes_it_whole(
+    demo, tmp_path, started, monkeypatch
+):
     root = tmp_path / "out"
     first = start(started, command("perturb", root, demo, "--num_workers=1", "--episodes_per_demo=2"))
     held = wait_for(lambda: worker(first.pid), "the first run's worker")

@@ -10,12 +10,12 @@ from lerobot.datasets import LeRobotDataset, LeRobotDatasetMetadata
 from torch.utils.data import DataLoader
 
 from factories import ENV_DIM, STATE_DIM, dataset_features, feedback_frame, make_tiny_act, write_dataset
-from lerobot_orpa.feedback import PERTURBED_ACTION
+from lerobot_orpa.core.feedback import PERTURBED_ACTION
 from lerobot_orpa.policies.act_orpa.configuration_act_orpa import ActOrpaConfig
 from lerobot_orpa.policies.act_orpa.episode_chunks import EpisodeChunks
 from lerobot_orpa.policies.act_orpa.modeling_act_orpa import ActOrpaPolicy
 from lerobot_orpa.policies.act_orpa.processor_act_orpa import make_act_orpa_pre_post_processors
-from lerobot_orpa.policies.frozen_base import PolicyConfigError, act_config_from_dict
+from lerobot_orpa.policies.frozen_base import BatchError, PolicyConfigError, act_config_from_dict
 
 CHUNK = 10
 LENGTHS = (13, 4, 21)  # one episode shorter than a chunk
@@ -114,11 +114,15 @@ def test_policy_mode_runs_the_base_once_per_frame_and_again_for_a_frame_seen_wit
 def test_a_dataset_with_a_chunk_a_frame_is_refused_with_how_to_regenerate_it(made, tmp_path):
     features = dataset_features()
     features[PERTURBED_ACTION] = {"dtype": "float32", "shape": (CHUNK, STATE_DIM), "names": None}
-    old = [{**f, PERTURBED_ACTION: np.zeros((CHUNK, STATE_DIM), np.float32)} for f in frames(np.random.default_rng(1), 3, "too_left")]
+    old = [
+        {**f, PERTURBED_ACTION: np.zeros((CHUNK, STATE_DIM), np.float32)}
+        for f in frames(np.random.default_rng(1), 3, "too_left")
+    ]
     write_dataset(tmp_path / "old", "toy/old", features, [old])
     with pytest.raises(PolicyConfigError) as error:
         orpa({**made, "ds": tmp_path / "old"}, base_chunk_source="dataset")
-    assert f"'{PERTURBED_ACTION}' in {tmp_path / 'old'} has shape ({CHUNK}, {STATE_DIM}): a chunk a frame" in str(error.value)
+    expected = f"'{PERTURBED_ACTION}' in {tmp_path / 'old'} has shape ({CHUNK}, {STATE_DIM}): a chunk a frame"
+    assert expected in str(error.value)
     assert "regenerate the dataset with lerobot-orpa-perturb" in str(error.value)
 
 
@@ -128,5 +132,5 @@ def test_a_batch_without_its_chunks_says_what_to_give(made):
     cfg.input_features, cfg.output_features = dict(base_cfg.input_features), dict(base_cfg.output_features)
     policy = ActOrpaPolicy(cfg)  # no dataset_meta: nothing to cut chunks from
     pre = make_act_orpa_pre_post_processors(cfg)[0]
-    with pytest.raises(ValueError, match="build it with dataset_meta=<the training dataset's LeRobotDatasetMetadata>"):
+    with pytest.raises(BatchError, match="build it with dataset_meta=<the training dataset's LeRobotDatasetMetadata>"):
         policy.forward(pre(whole_batch(made, windows=False)))

@@ -1,11 +1,22 @@
-"""The error a config raises for a value that cannot work, shaped so lerobot's command lines print it."""
+"""The package's one error family: everything it raises on purpose is an `OrpaError`.
+
+A CLI catches `OrpaError` and prints its message; so can a user's script. Each message names the field or value
+and the fix. Subpackages define their own errors under it (kinematics.KinematicsError, feedback.FeedbackError,
+...), keeping the builtin they replace as a second base so `except ValueError` still catches them.
+"""
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 from draccus.utils import DecodingError
 
 
-class ConfigError(DecodingError):
+class OrpaError(Exception):
+    """Base of every error lerobot_orpa raises on purpose."""
+
+
+class ConfigError(OrpaError, DecodingError):
     """A setting that cannot work; the message names the flag and the fix.
 
     A draccus DecodingError, not a ValueError: draccus replaces a ValueError raised while it builds a config with
@@ -14,5 +25,18 @@ class ConfigError(DecodingError):
     """
 
     def __init__(self, message: str):
-        super().__init__((), message)
+        DecodingError.__init__(self, (), message)
         self.args = (message,)
+
+
+class OutputExistsError(OrpaError, FileExistsError):
+    """An output folder is already there and the run was not told to replace it; nothing was touched."""
+
+
+def run_cli(prog: str, cli: Callable[[], object]) -> None:
+    """Call a `parser.wrap()`-ed CLI function; an OrpaError becomes one line `<prog>: error: <message>` and exit
+    status 1, not a traceback (lerobot's parser already prints a bad flag so)."""
+    try:
+        cli()
+    except OrpaError as e:
+        raise SystemExit(f"{prog}: error: {e}") from e

@@ -9,7 +9,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from lerobot_orpa.errors import ConfigError
+from lerobot_orpa.errors import ConfigError, OrpaError
+
+
+class ShardError(OrpaError, ValueError):
+    """A shard that would hold nothing: more shards than items."""
+
+
+class ShardFolderError(OrpaError, ValueError):
+    """A folder given in --shards that is no finished shard of the same run as the others; the message names it
+    and the fix."""
 
 
 @dataclass
@@ -41,14 +50,14 @@ class ShardConfig:
     def take(self, items: list, what: str) -> list:
         """This shard's contiguous slice of the run's items (see range)."""
         part = self.range(len(items), what)
-        return items[part.start:part.stop]
+        return items[part.start : part.stop]
 
 
 def shard_range(n: int, index: int, count: int, items: str = "items") -> range:
-    """The index-th of count contiguous slices of range(n), sizes differing by at most one; ValueError when
+    """The index-th of count contiguous slices of range(n), sizes differing by at most one; ShardError when
     a shard would be empty (more shards than items)."""
     if count > n:
-        raise ValueError(
+        raise ShardError(
             f"--shard.count={count} is more than the {n} {items} there are to split; give --shard.count={n} or less"
         )
     return range(index * n // count, (index + 1) * n // count)

@@ -6,13 +6,14 @@ and reported as such. `none` is always evaluated besides the listed conditions.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
+from lerobot_orpa.core.feedback import DIRECTIONS, ROTATIONS, TRANSLATIONS
+from lerobot_orpa.core.tasks import TRANSFER_CUBE, check_task
 from lerobot_orpa.envs.failure import CONDITIONS, FAILURE_ARMS, OBJECT_SHIFT_DIRECTIONS
 from lerobot_orpa.envs.operator import OperatorConfig
-from lerobot_orpa.feedback import DIRECTIONS, ROTATIONS, TRANSLATIONS
-from lerobot_orpa.shard import ShardConfig
-from lerobot_orpa.sim.tasks import TASKS
+from lerobot_orpa.errors import ConfigError
+from lerobot_orpa.shard import ShardConfig, ShardError
 
 
 @dataclass(frozen=True)
@@ -50,7 +51,7 @@ QUICK = {"n_episodes": 2, "episode_length": 100, "batch_size": 2, "max_episodes_
 class TaskCheckpoints:
     """One task's checkpoints: method key (see METHODS) -> checkpoint folder."""
 
-    task: str = "AlohaTransferCube-v0"
+    task: str = TRANSFER_CUBE
     checkpoints: dict[str, str] = field(default_factory=dict)
 
 
@@ -106,10 +107,13 @@ class BenchmarkConfig:
 
     def __post_init__(self):
         if self.quick:  # only fields left at their defaults take the preset's value
-            defaults = BenchmarkConfig()
+            defaults = {f.name: f.default for f in fields(self)}
             for name, value in QUICK.items():
-                if getattr(self, name) == getattr(defaults, name):
+                if getattr(self, name) == defaults[name]:
                     setattr(self, name, value)
+        self._check_tasks()
+        self._check_faults()
+        self._check_sizes()
 
     def episodes(self) -> range:
         """The episodes (0..n_episodes-1 of every cell) this shard evaluates: its slice of the cell's batches."""
@@ -119,53 +123,55 @@ class BenchmarkConfig:
         )
         return range(part.start * self.batch_size, min(part.stop * self.batch_size, self.n_episodes))
 
-    def validate(self) -> None:
-        """Raise ValueError naming the flag for input that cannot work, before anything runs."""
-        if not self.tasks:
-            raise ValueError(
-                "--tasks is empty; give e.g. tasks: [{task: AlohaTransferCube-v0, checkpoints: {act: <folder>}}] "
-                "in --config_path"
-            )
+    def _check_tasks(self) -> None:
+        """An empty list is allowed here (the settings every cell shares, read without checkpoints); a run
+        refuses it."""
         for i, t in enumerate(self.tasks):
-            if t.task not in TASKS:
-                raise ValueError(f"tasks[{i}].task={t.task!r}; use one of {list(TASKS)}")
+            check_task(t.task, f"tasks[{i}].task")
             unknown = sorted(set(t.checkpoints) - set(METHODS))
             if unknown:
-                raise ValueError(f"tasks[{i}].checkpoints has unknown methods {unknown}; use some of {list(METHODS)}")
+                raise ConfigError(f"tasks[{i}].checkpoints has unknown methods {unknown}; use some of {list(METHODS)}")
         if len({t.task for t in self.tasks}) != len(self.tasks):
-            raise ValueError("--tasks lists a task twice; give each task once with all its checkpoints")
+            raise ConfigError("--tasks lists a task twice; give each task once with all its checkpoints")
+
+    def _check_faults(self) -> None:
         bad = [c for c in self.conditions if c not in FAILURE_CONDITIONS]
         if bad:
-            raise ValueError(f"--conditions has {bad}; use some of {list(FAILURE_CONDITIONS)} (`none` is always run)")
+            raise ConfigError(f"--conditions has {bad}; use some of {list(FAILURE_CONDITIONS)} (`none` is always run)")
         for name, words, allowed in (
             ("directions", self.directions, TRANSLATIONS),
             ("rotation_directions", self.rotation_directions, ROTATIONS),
         ):
             wrong = [w for w in words if w not in allowed]
             if wrong:
-                raise ValueError(f"--{name} has {wrong}; use some of {list(allowed)}")
+                raise ConfigError(f"--{name} has {wrong}; use some of {list(allowed)}")
         if not self.directions:
-            raise ValueError("--directions is empty; give at least one translation word, e.g. '[too_left]'")
+            raise ConfigError("--directions is empty; give at least one translation word, e.g. '[too_left]'")
         if "object_shift" in self.conditions and not set(self.directions) & set(OBJECT_SHIFT_DIRECTIONS):
-            raise ValueError(
+            raise ConfigError(
                 f"--directions={self.directions} cannot shift an object on the table (object_shift); "
                 f"include some of {[w for w in OBJECT_SHIFT_DIRECTIONS if w in DIRECTIONS and w in TRANSLATIONS]}"
             )
         for lo, hi in (("magnitude_min", "magnitude_max"), ("rotation_magnitude_min", "rotation_magnitude_max")):
             if not 0 <= getattr(self, lo) <= getattr(self, hi):
-                raise ValueError(f"--{lo}={getattr(self, lo)}, --{hi}={getattr(self, hi)}; need 0 <= {lo} <= {hi}")
+                raise ConfigError(f"--{lo}={getattr(self, lo)}, --{hi}={getattr(self, hi)}; need 0 <= {lo} <= {hi}")
+        if self.arm not in FAILURE_ARMS:
+            raise ConfigError(f"--arm={self.arm!r}; use one of {list(FAILURE_ARMS)}")
+
+    def _check_sizes(self) -> None:
         for name in ("n_episodes", "batch_size", "episode_length", "magnitude_bins", "video_height", "video_width"):
             if getattr(self, name) <= 0:
-                raise ValueError(f"--{name}={getattr(self, name)}; give a positive number")
+                raise ConfigError(f"--{name}={getattr(self, name)}; give a positive number")
         if self.max_episodes_rendered < 0:
-            raise ValueError(f"--max_episodes_rendered={self.max_episodes_rendered}; give 0 or more")
+            raise ConfigError(f"--max_episodes_rendered={self.max_episodes_rendered}; give 0 or more")
         if self.seed < 1000:
-            raise ValueError(
+            raise ConfigError(
                 f"--seed={self.seed}: eval seeds must not overlap the demos' training seeds (0 upward); "
                 "use the default 100000 or any seed >= 1000"
             )
         if self.tier not in TIERS:
-            raise ValueError(f"--tier={self.tier!r}; use one of {list(TIERS)}")
-        if self.arm not in FAILURE_ARMS:
-            raise ValueError(f"--arm={self.arm!r}; use one of {list(FAILURE_ARMS)}")
-        self.episodes()
+            raise ConfigError(f"--tier={self.tier!r}; use one of {list(TIERS)}")
+        try:
+            self.episodes()
+        except ShardError as e:  # more shards than a cell has batches: a flag, printed as one by lerobot's parser
+            raise ConfigError(str(e)) from e

@@ -17,6 +17,7 @@ from lerobot_orpa.benchmark.report import format_table, plot_success_vs_magnitud
 from lerobot_orpa.benchmark.run import _append_cell, _write_json, command_line, outcome
 from lerobot_orpa.data.merge import check_order, check_output, config_diff
 from lerobot_orpa.data.staging import staged_root
+from lerobot_orpa.shard import ShardFolderError
 
 # Settings that say where or how fast a shard ran, not what it measured.
 LOCAL_FIELDS = ("output_dir", "shard", "num_threads")
@@ -28,13 +29,13 @@ def _read(folder: Path, position: int) -> dict:
     out = {}
     for name in FILES:
         if not (folder / name).is_file():
-            raise FileNotFoundError(
+            raise ShardFolderError(
                 f"--shards[{position}]={folder} has no {name}; give the --output_dir of each finished "
                 "lerobot-orpa-benchmark shard"
             )
         out[name] = json.loads((folder / name).read_text())
     if "shard" not in out["results.json"]:
-        raise ValueError(
+        raise ShardFolderError(
             f"--shards[{position}]={folder} is a whole run (its results.json has no 'shard'), not a shard; give "
             "the folders of one run's --shard.index=0..N-1 with --shard.count=N"
         )
@@ -48,18 +49,20 @@ def _check(folders: list[Path], shards: list[dict]) -> None:
         check_order(part["index"], part["count"], i, len(folders), str(folder))
         diff = config_diff(first["run.json"]["config"], shard["run.json"]["config"], LOCAL_FIELDS)
         if diff:
-            raise ValueError(
+            raise ShardFolderError(
                 f"--shards[{i}]={folder} ran another benchmark than --shards[0] ({'; '.join(diff)}); merge the "
                 "shards of one lerobot-orpa-benchmark command"
             )
         if part["cells"] != first["results.json"]["shard"]["cells"]:
-            raise ValueError(
+            raise ShardFolderError(
                 f"--shards[{i}]={folder} evaluated other cells than --shards[0]: a checkpoint's files differ "
                 "between them (retrained or copied in between); rerun that shard on the same checkpoints"
             )
         n = part["episodes"][1] - part["episodes"][0]
         if len(shard["episodes.json"]) != n * len(part["cells"]):
-            raise ValueError(f"--shards[{i}]={folder}: episodes.json does not hold {n} episodes per cell; rerun it")
+            raise ShardFolderError(
+                f"--shards[{i}]={folder}: episodes.json does not hold {n} episodes per cell; rerun it"
+            )
 
 
 def _cells(shards: list[dict]) -> list[dict]:
@@ -69,12 +72,15 @@ def _cells(shards: list[dict]) -> list[dict]:
         episodes = []
         for shard in shards:
             start, stop = shard["results.json"]["shard"]["episodes"]
-            episodes += shard["episodes.json"][k * (stop - start):(k + 1) * (stop - start)]
+            episodes += shard["episodes.json"][k * (stop - start) : (k + 1) * (stop - start)]
         row = shards[0]["results.json"]["rows"][k]
         row = {**row, **outcome([e["success"] for e in episodes], episodes[0]["seed"])}
         seconds = sum(shard["run.json"]["timing"][k]["seconds"] for shard in shards)
-        timing = {**shards[0]["run.json"]["timing"][k], "seconds": seconds,
-                  "seconds_per_episode": seconds / len(episodes)}
+        timing = {
+            **shards[0]["run.json"]["timing"][k],
+            "seconds": seconds,
+            "seconds_per_episode": seconds / len(episodes),
+        }
         cells.append({"fingerprint": cell_id, "row": row, "episodes": episodes, "timing": timing})
     return cells
 
@@ -108,21 +114,42 @@ def merge_results(folders: list[str | Path], out: str | Path, overwrite: bool = 
         staging.mkdir()
         for cell in cells:
             _append_cell(staging / "cells.jsonl", cell)
-        binned = plot_success_vs_magnitude(episodes, {"m": (config["magnitude_min"], config["magnitude_max"])},
-                                           config["magnitude_bins"], staging / "success_vs_magnitude.png")
+        binned = plot_success_vs_magnitude(
+            episodes,
+            {"m": (config["magnitude_min"], config["magnitude_max"])},
+            config["magnitude_bins"],
+            staging / "success_vs_magnitude.png",
+        )
         (staging / "table.txt").write_text(table + "\n")
         _write_json(staging / "episodes.json", episodes)
-        _write_json(staging / "run.json", {
-            "config": config, "skipped": skipped, "timing": timing,
-            "total_seconds": sum(t["seconds"] for t in timing), "by_magnitude": binned,
-        })
+        _write_json(
+            staging / "run.json",
+            {
+                "config": config,
+                "skipped": skipped,
+                "timing": timing,
+                "total_seconds": sum(t["seconds"] for t in timing),
+                "by_magnitude": binned,
+            },
+        )
         for folder, shard in zip(folders, shards, strict=True):
             _copy_videos(folder, shard["results.json"]["shard"]["episodes"][0], staging)
-        _write_json(staging / "results.json", {
-            "rows": rows, "command": command_line(), "versions": shards[0]["results.json"]["versions"],
-            "shards": [{"output_dir": str(f), "command": s["results.json"]["command"],
-                        "versions": s["results.json"]["versions"]} for f, s in zip(folders, shards, strict=True)],
-        })
+        _write_json(
+            staging / "results.json",
+            {
+                "rows": rows,
+                "command": command_line(),
+                "versions": shards[0]["results.json"]["versions"],
+                "shards": [
+                    {
+                        "output_dir": str(f),
+                        "command": s["results.json"]["command"],
+                        "versions": s["results.json"]["versions"],
+                    }
+                    for f, s in zip(folders, shards, strict=True)
+                ],
+            },
+        )
     print(table)
     print(f"merged {len(folders)} shards into {out / 'results.json'}")
     return out

@@ -5,9 +5,12 @@ from __future__ import annotations
 import itertools
 from pathlib import Path
 
-from lerobot_orpa.benchmark.stats import binned_rates, magnitude_bins
+from matplotlib.figure import Figure
 
-TASK_SHORT = {"AlohaTransferCube-v0": "Transfer", "AlohaInsertion-v0": "Insertion"}
+from lerobot_orpa.benchmark.stats import binned_rates, magnitude_bins
+from lerobot_orpa.core.tasks import INSERTION, TRANSFER_CUBE
+
+TASK_SHORT = {TRANSFER_CUBE: "Transfer", INSERTION: "Insertion"}
 
 
 def method_label(row: dict) -> str:
@@ -44,25 +47,21 @@ def format_table(rows: list[dict], skipped: list[tuple[str, str, str]] = ()) -> 
     return "\n".join(lines)
 
 
-def plot_success_vs_magnitude(episodes: list[dict], ranges: dict[str, tuple[float, float]], n_bins: int,
-                              path: Path) -> dict:
+def plot_success_vs_magnitude(
+    episodes: list[dict], ranges: dict[str, tuple[float, float]], n_bins: int, path: Path
+) -> dict:
     """Success rate per magnitude bin, per method, one panel per (task, failure condition).
 
     Only translation-word episodes are plotted (metres); the binned numbers are returned for the log.
     ranges: unit ("m" / "rad") -> the configured magnitude range.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     eps = [e for e in episodes if e["condition"] != "none" and e["unit"] == "m"]
     tasks = list(dict.fromkeys(e["task"] for e in eps)) or ["no failure episodes"]
     conditions = list(dict.fromkeys(e["condition"] for e in eps)) or [""]
     labels = list(dict.fromkeys(e["label"] for e in eps))
     edges = magnitude_bins(*ranges["m"], n_bins)
-    fig, axes = plt.subplots(len(tasks), len(conditions), figsize=(4 * len(conditions), 3 * len(tasks) + 0.8),
-                             squeeze=False)
+    fig = Figure(figsize=(4 * len(conditions), 3 * len(tasks) + 0.8))  # no pyplot: no global backend or state
+    axes = fig.subplots(len(tasks), len(conditions), squeeze=False)
     binned = {}
     for (i, task), (j, cond) in itertools.product(enumerate(tasks), enumerate(conditions)):
         ax = axes[i][j]
@@ -87,5 +86,4 @@ def plot_success_vs_magnitude(episodes: list[dict], ranges: dict[str, tuple[floa
     fig.tight_layout(rect=(0, 0.8 / fig.get_figheight(), 1, 1))
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
-    plt.close(fig)
     return binned

@@ -5,6 +5,9 @@ Per (task, method): the checkpoint is loaded once with lerobot's make_policy / m
 same seeds, and the operator's reference plans are cached per (task, object pose, arm) in memory and under
 <output_dir>/reference_cache, so each is planned once for the whole table. A shard (--shard.*) evaluates its
 slice of every cell's episodes; benchmark/merge.py joins the shards' folders.
+
+run_benchmark's stages: the output folder, the conditions and methods to run (every checkpoint read and
+checked before the first cell), each method's cells (evaluated, or read back from cells.jsonl), the files.
 """
 
 from __future__ import annotations
@@ -18,31 +21,49 @@ import subprocess
 import sys
 import tempfile
 import time
-from contextlib import nullcontext
-from dataclasses import asdict, replace
+from dataclasses import asdict, dataclass, replace
 from datetime import datetime
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 import torch
-from lerobot.utils.constants import POLICY_POSTPROCESSOR_DEFAULT_NAME, POLICY_PREPROCESSOR_DEFAULT_NAME
+from lerobot.configs.policies import PreTrainedConfig
+from lerobot.envs import make_env, make_env_pre_post_processors
+from lerobot.policies import make_policy, make_pre_post_processors
+from lerobot.scripts.lerobot_eval import eval_policy_all
+from lerobot.utils.constants import OBS_IMAGES, POLICY_POSTPROCESSOR_DEFAULT_NAME, POLICY_PREPROCESSOR_DEFAULT_NAME
+from lerobot.utils.random_utils import set_seed
 from tqdm import tqdm
 
+import lerobot_policy_act_orpa  # noqa: F401  (registers act_orpa, act_ik and aloha_orpa)
 from lerobot_orpa.benchmark.config import METHODS, TIERS, BenchmarkConfig, Method
-from lerobot_orpa.benchmark.report import (
-    format_table,
-    method_label,
-    plot_success_vs_magnitude,
-)
+from lerobot_orpa.benchmark.report import format_table, method_label, plot_success_vs_magnitude
 from lerobot_orpa.benchmark.stats import wilson_interval
-from lerobot_orpa.envs.failure import (
-    OBJECT_SHIFT_DIRECTIONS,
-    FailureConfig,
-    draw_episode,
-)
-from lerobot_orpa.feedback import TRANSLATIONS
+from lerobot_orpa.envs import AlohaOrpaEnv
+from lerobot_orpa.envs.failure import OBJECT_SHIFT_DIRECTIONS, FailureConfig, draw_episode
+from lerobot_orpa.errors import ConfigError, OrpaError, OutputExistsError
+from lerobot_orpa.policies.frozen_base import CheckpointError, check_checkpoint
 
-IMAGE_KEY = "observation.images.top"
+IMAGE_KEY = f"{OBS_IMAGES}.top"
+# What lerobot's make_pre_post_processors reads besides what check_checkpoint checks.
+PROCESSOR_FILES = (f"{POLICY_PREPROCESSOR_DEFAULT_NAME}.json", f"{POLICY_POSTPROCESSOR_DEFAULT_NAME}.json")
+SAVED_POLICY = "a saved policy folder (lerobot-train writes one in checkpoints/<step>/pretrained_model)"
+
+
+class MethodCheckpointError(OrpaError, ValueError):
+    """A checkpoint given as checkpoints.<key> that cannot be evaluated as that method; the message names the key,
+    the file and the fix."""
+
+
+@dataclass
+class MethodRun:
+    """One (task, method) of the table: its checkpoint folder and config, read and checked before the first cell."""
+
+    task: str
+    key: str
+    method: Method
+    path: str
+    policy_cfg: PreTrainedConfig
 
 
 def _versions() -> dict:
@@ -99,8 +120,6 @@ def failure_config(cfg: BenchmarkConfig, condition: str, method: Method) -> Fail
 
 
 def env_config(cfg: BenchmarkConfig, task: str, condition: str, method: Method, image_hw, cache_dir: Path):
-    from lerobot_orpa.envs import AlohaOrpaEnv
-
     failure = failure_config(cfg, condition, method)
     mode = method.feedback if method.feedback != "none" else cfg.operator.mode
     height, width = image_hw or (cfg.video_height, cfg.video_width)
@@ -117,41 +136,42 @@ def env_config(cfg: BenchmarkConfig, task: str, condition: str, method: Method, 
     )
 
 
-CHECKPOINT_FILES = ("config.json", "model.safetensors", f"{POLICY_PREPROCESSOR_DEFAULT_NAME}.json",
-                    f"{POLICY_POSTPROCESSOR_DEFAULT_NAME}.json")
-
-
-def read_method_config(path: str, key: str, method: Method):
-    """The checkpoint's config, refused with its path when files are missing, unreadable, of the wrong type or of
-    the wrong feedback mode; run for every checkpoint before the first cell, so a typo costs no evaluation."""
-    from lerobot.configs.policies import PreTrainedConfig
-
-    missing = [name for name in CHECKPOINT_FILES if not (Path(path) / name).is_file()]
+def read_method_config(path: str, key: str, method: Method) -> PreTrainedConfig:
+    """The checkpoint's config, refused with its path when the folder is missing, a file is missing, truncated or
+    unreadable, or the policy is of the wrong type or feedback mode. The one check of the checkpoint on the
+    benchmark's load path: run for every checkpoint before the first cell, so a typo costs no evaluation."""
+    folder = Path(path)
+    if not folder.is_dir():
+        raise MethodCheckpointError(f"checkpoints.{key}={path} is no folder; give {SAVED_POLICY}")
+    try:
+        check_checkpoint(folder, f"save the policy again, or point checkpoints.{key} at {SAVED_POLICY}")
+    except CheckpointError as e:
+        raise MethodCheckpointError(f"checkpoints.{key}={path}: {e}") from e
+    missing = [name for name in PROCESSOR_FILES if not (folder / name).is_file()]
     if missing:
-        raise FileNotFoundError(
-            f"checkpoints.{key}={path} lacks {missing}; give a saved policy folder (lerobot-train writes one in "
-            "checkpoints/<step>/pretrained_model)"
-        )
+        raise MethodCheckpointError(f"checkpoints.{key}={path} lacks {missing}; give {SAVED_POLICY}")
     try:
         policy_cfg = PreTrainedConfig.from_pretrained(path)
-    except Exception as e:  # corrupted JSON, an unknown type, a field draccus cannot decode
-        raise ValueError(
-            f"checkpoints.{key}: {Path(path) / 'config.json'} is not a readable policy config ({type(e).__name__}: "
+    except Exception as e:  # an unknown type, a field draccus cannot decode
+        raise MethodCheckpointError(
+            f"checkpoints.{key}: {folder / 'config.json'} is not a readable policy config ({type(e).__name__}: "
             f"{e}); save the policy again or point checkpoints.{key} at another folder"
         ) from e
     if policy_cfg.type not in method.policy_types:
-        raise ValueError(f"checkpoints.{key}={path} is a {policy_cfg.type!r} policy; {key} needs {method.policy_types}")
+        raise MethodCheckpointError(
+            f"checkpoints.{key}={path} is a {policy_cfg.type!r} policy; {key} needs {method.policy_types}"
+        )
     mode = getattr(policy_cfg, "feedback_mode", None)
     if method.feedback != "none" and mode not in (method.feedback, "both"):
-        raise ValueError(f"checkpoints.{key}={path} reads feedback_mode={mode!r}; {key} gives {method.feedback} feedback")
+        raise MethodCheckpointError(
+            f"checkpoints.{key}={path} reads feedback_mode={mode!r}; {key} gives {method.feedback} feedback"
+        )
     return policy_cfg
 
 
-def load_method(path: str, key: str, method: Method, device: str, env_cfg):
-    """The checkpoint as lerobot-eval loads it (make_policy, make_pre_post_processors)."""
-    from lerobot.policies import make_policy, make_pre_post_processors
-
-    policy_cfg = read_method_config(path, key, method)
+def load_method(path: str, policy_cfg: PreTrainedConfig, device: str, env_cfg):
+    """The checkpoint as lerobot-eval loads it (make_policy, make_pre_post_processors), from the config that
+    read_method_config read and checked."""
     policy_cfg.pretrained_path = Path(path)
     policy_cfg.device = device
     policy = make_policy(cfg=policy_cfg, env_cfg=env_cfg)
@@ -161,7 +181,7 @@ def load_method(path: str, key: str, method: Method, device: str, env_cfg):
         pretrained_path=path,
         preprocessor_overrides={"device_processor": {"device": device}},
     )
-    return policy, pre, post, policy_cfg
+    return policy, pre, post
 
 
 def _image_hw(policy_cfg) -> tuple[int, int] | None:
@@ -169,21 +189,18 @@ def _image_hw(policy_cfg) -> tuple[int, int] | None:
     return tuple(feature.shape[1:]) if feature is not None else None
 
 
-def evaluate_cell(cfg, task, condition, key, policy, pre, post, env_cfg, videos_dir: Path,
-                  episodes: range) -> tuple[dict, float]:
+def evaluate_cell(
+    cfg, task, condition, key, policy, pre, post, env_cfg, videos_dir: Path, episodes: range
+) -> tuple[dict, float]:
     """The cell's episodes (seeds cfg.seed + episodes) through lerobot-eval's eval_policy_all: its per-episode
     metrics, seconds. The vector env is the unsharded run's size, so a shard's batches are the unsharded
     run's batches (episodes starts on a batch), seed for seed and sub-env for sub-env."""
-    from lerobot.envs import make_env, make_env_pre_post_processors
-    from lerobot.scripts.lerobot_eval import eval_policy_all
-    from lerobot.utils.random_utils import set_seed
-
     rendered = max(0, min(episodes.stop, cfg.max_episodes_rendered) - episodes.start)  # the cell's first ones
     set_seed(cfg.seed)
     envs = make_env(env_cfg, n_envs=min(cfg.batch_size, cfg.n_episodes), use_async_envs=cfg.use_async_envs)
     env_pre, env_post = make_env_pre_post_processors(env_cfg=env_cfg, policy_cfg=policy.config)
     start = time.perf_counter()
-    with torch.no_grad(), nullcontext():
+    with torch.no_grad():
         info = eval_policy_all(
             envs=envs,
             policy=policy,
@@ -198,7 +215,9 @@ def evaluate_cell(cfg, task, condition, key, policy, pre, post, env_cfg, videos_
         )
     metrics = info["per_task"][0]["metrics"]
     if len(metrics["successes"]) != len(episodes):
-        raise RuntimeError(f"eval_policy_all returned {len(metrics['successes'])} episodes for {task}/{condition}/{key}")
+        raise RuntimeError(
+            f"eval_policy_all returned {len(metrics['successes'])} episodes for {task}/{condition}/{key}"
+        )
     return metrics, time.perf_counter() - start
 
 
@@ -206,15 +225,17 @@ def outcome(successes: list[bool], first_seed: int) -> dict:
     """The counted part of a row: n, successes, rate, Wilson interval, seeds [first, last]."""
     n, k = len(successes), int(sum(successes))
     lo, hi = wilson_interval(k, n)
-    return {"n_episodes": n, "n_success": k, "success_rate": k / n, "ci95": [lo, hi],
-            "seeds": [first_seed, first_seed + n - 1]}
+    return {
+        "n_episodes": n,
+        "n_success": k,
+        "success_rate": k / n,
+        "ci95": [lo, hi],
+        "seeds": [first_seed, first_seed + n - 1],
+    }
 
 
 def _cell_row(task, method: Method, condition, cfg, successes, first_seed: int) -> dict:
-    if condition == "none":
-        magnitude = [0.0, 0.0]
-    else:
-        magnitude = [cfg.magnitude_min, cfg.magnitude_max]
+    magnitude = [0.0, 0.0] if condition == "none" else [cfg.magnitude_min, cfg.magnitude_max]
     row = {
         "task": task,
         "method": method.name,
@@ -228,6 +249,38 @@ def _cell_row(task, method: Method, condition, cfg, successes, first_seed: int) 
     if method.rotation and condition != "none":
         row["rotation_magnitude"] = [cfg.rotation_magnitude_min, cfg.rotation_magnitude_max]
     return row
+
+
+def _cell_episodes(
+    run: MethodRun,
+    condition: str,
+    label: str,
+    failure: FailureConfig,
+    metrics: dict,
+    successes: list[bool],
+    first_seed: int,
+) -> list[dict]:
+    """One record per episode, with the fault it drew (the same draw the env made from its seed)."""
+    episodes = []
+    for i, success in enumerate(successes):
+        ep = draw_episode(failure, run.task, first_seed + i)
+        episodes.append(
+            {
+                "task": run.task,
+                "method": run.key,
+                "label": label,
+                "condition": condition,
+                "seed": first_seed + i,
+                "success": success,
+                "sum_reward": metrics["sum_rewards"][i],
+                "max_reward": metrics["max_rewards"][i],
+                "direction": ep.fault.word,
+                "unit": ep.fault.unit,
+                "magnitude": ep.fault.size if condition != "none" else 0.0,
+                "arm": ep.fault.arm,
+            }
+        )
+    return episodes
 
 
 def _done_cells(path: Path) -> dict[str, dict]:
@@ -273,83 +326,112 @@ def _fingerprint(cfg: BenchmarkConfig, path: str, digest: str, env_cfg, episodes
     plans are cached (the output folder), so a merge of shards can name the unsharded cell; a shard's part of
     a cell (episodes) is another result."""
     env = {k: v for k, v in asdict(env_cfg).items() if k not in ("features", "reference_cache_dir")}
-    spec = {"checkpoint": str(Path(path).resolve()), "weights": digest, "n_episodes": cfg.n_episodes, "seed": cfg.seed,
-            "batch_size": cfg.batch_size, "env": env}
+    spec = {
+        "checkpoint": str(Path(path).resolve()),
+        "weights": digest,
+        "n_episodes": cfg.n_episodes,
+        "seed": cfg.seed,
+        "batch_size": cfg.batch_size,
+        "env": env,
+    }
     if episodes is not None:
         spec["episodes"] = [episodes.start, episodes.stop]
     return hashlib.sha1(json.dumps(spec, sort_keys=True, default=str).encode()).hexdigest()
 
 
-def run_benchmark(cfg: BenchmarkConfig) -> Path:
-    import lerobot_policy_act_orpa  # noqa: F401  (registers act_orpa, act_ik and aloha_orpa)
-
-    cfg.validate()
+def _output_dir(cfg: BenchmarkConfig) -> Path:
+    """The run's folder, made; refused when a finished run is there (an unfinished one is resumed)."""
     out = Path(cfg.output_dir or f"outputs/benchmark/{datetime.now():%Y-%m-%d_%H-%M-%S}")
     if (out / "results.json").exists():
-        raise FileExistsError(f"--output_dir={out} already holds a results.json; give a new folder or remove it")
+        raise OutputExistsError(f"--output_dir={out} already holds a results.json; give a new folder or remove it")
     out.mkdir(parents=True, exist_ok=True)
-    torch.set_num_threads(max(1, cfg.num_threads))
-    conditions = ["none"] + [c for c in cfg.conditions if not (cfg.tier == "vision" and c == "perception_offset")]
+    return out
+
+
+def _conditions(cfg: BenchmarkConfig) -> tuple[list[str], list[tuple[str, str, str]]]:
+    """The columns run (`none` first) and those left out, as (task, condition, why)."""
+    vision = cfg.tier == "vision"
+    conditions = ["none"] + [c for c in cfg.conditions if not (vision and c == "perception_offset")]
     skipped = []
-    if cfg.tier == "vision" and "perception_offset" in cfg.conditions:
+    if vision and "perception_offset" in cfg.conditions:
         skipped.append(("all tasks", "perception_offset", "state tier only, see docs/env.md"))
-    plan = []
+    return conditions, skipped
+
+
+def _methods(cfg: BenchmarkConfig) -> tuple[list[MethodRun], list[tuple[str, str, str]]]:
+    """The (task, method) pairs with a checkpoint, each read and checked, and those without, as (task, key, why)."""
+    runs, skipped = [], []
     for t in cfg.tasks:
         for key, method in METHODS.items():
-            if t.checkpoints.get(key):
-                plan.append((t.task, key, method, t.checkpoints[key]))
+            path = t.checkpoints.get(key)
+            if path:
+                runs.append(MethodRun(t.task, key, method, path, read_method_config(path, key, method)))
             else:
                 skipped.append((t.task, key, "no checkpoint given"))
-    for _, key, method, path in plan:  # every checkpoint is readable before the first cell costs time
-        read_method_config(path, key, method)
-    part = cfg.episodes()
-    rows, episodes, timing, cell_ids = [], [], [], []
-    cells_log = out / "cells.jsonl"
-    done = _done_cells(cells_log)
-    progress = tqdm(total=len(plan) * len(conditions), desc="benchmark cells", unit="cell")
-    for task, key, method, path in plan:
-        probe = env_config(cfg, task, "none", method, None, out / "reference_cache")
-        policy, pre, post, policy_cfg = load_method(path, key, method, cfg.device, probe)
-        digest = _checkpoint_digest(path)
-        for condition in conditions:
-            progress.set_postfix_str(f"{task} {key} {condition}")
-            env_cfg = env_config(cfg, task, condition, method, _image_hw(policy_cfg), out / "reference_cache")
-            cell_id = _fingerprint(cfg, path, digest, env_cfg)
-            fingerprint = _fingerprint(cfg, path, digest, env_cfg, part) if cfg.shard.sharded else cell_id
-            cell_ids.append(cell_id)
-            if fingerprint in done:  # resumed: this cell finished in an earlier run into this folder
-                cell = done[fingerprint]
-                rows.append(cell["row"])
-                episodes.extend(cell["episodes"])
-                timing.append(cell["timing"])
-                progress.update()
-                continue
-            videos = out / "videos" / task / condition / key
-            metrics, seconds = evaluate_cell(cfg, task, condition, key, policy, pre, post, env_cfg, videos, part)
-            successes = [bool(s) for s in metrics["successes"]]
-            first_seed = cfg.seed + part.start
-            row = _cell_row(task, method, condition, cfg, successes, first_seed)
-            cell_timing = {"task": task, "method": key, "condition": condition, "seconds": seconds,
-                           "seconds_per_episode": seconds / len(part)}
-            cell_episodes = []
-            for i, success in enumerate(successes):
-                ep = draw_episode(env_cfg.failure, task, first_seed + i)
-                cell_episodes.append({
-                    "task": task, "method": key, "label": method_label(row), "condition": condition,
-                    "seed": first_seed + i, "success": success, "sum_reward": metrics["sum_rewards"][i],
-                    "max_reward": metrics["max_rewards"][i], "direction": ep.direction,
-                    "unit": "m" if ep.direction in TRANSLATIONS else "rad",
-                    "magnitude": ep.magnitude if condition != "none" else 0.0, "arm": ep.arm,
-                })
-            rows.append(row)
-            episodes.extend(cell_episodes)
-            timing.append(cell_timing)
-            _append_cell(cells_log, {"fingerprint": fingerprint, "row": row, "episodes": cell_episodes,
-                                     "timing": cell_timing})
-            progress.update()
-        del policy
-    progress.close()
+    return runs, skipped
 
+
+def _evaluate(
+    cfg: BenchmarkConfig, run: MethodRun, condition: str, policy, pre, post, env_cfg, part: range, out: Path
+) -> dict:
+    """One cell evaluated: its row, its episodes and its timing."""
+    videos = out / "videos" / run.task / condition / run.key
+    metrics, seconds = evaluate_cell(cfg, run.task, condition, run.key, policy, pre, post, env_cfg, videos, part)
+    successes = [bool(s) for s in metrics["successes"]]
+    first_seed = cfg.seed + part.start
+    row = _cell_row(run.task, run.method, condition, cfg, successes, first_seed)
+    timing = {
+        "task": run.task,
+        "method": run.key,
+        "condition": condition,
+        "seconds": seconds,
+        "seconds_per_episode": seconds / len(part),
+    }
+    episodes = _cell_episodes(run, condition, method_label(row), env_cfg.failure, metrics, successes, first_seed)
+    return {"row": row, "episodes": episodes, "timing": timing}
+
+
+def _method_cells(
+    cfg: BenchmarkConfig,
+    run: MethodRun,
+    conditions: list[str],
+    part: range,
+    out: Path,
+    done: dict[str, dict],
+    progress: tqdm,
+) -> list[tuple[str, dict]]:
+    """The method's cells, one per condition, as (the unsharded cell's fingerprint, its record): read back when an
+    earlier run into this folder finished it, else evaluated and appended to cells.jsonl. The policy is loaded
+    once for them all."""
+    cache = out / "reference_cache"
+    probe = env_config(cfg, run.task, "none", run.method, None, cache)
+    policy, pre, post = load_method(run.path, run.policy_cfg, cfg.device, probe)
+    digest = _checkpoint_digest(run.path)
+    cells = []
+    for condition in conditions:
+        progress.set_postfix_str(f"{run.task} {run.key} {condition}")
+        env_cfg = env_config(cfg, run.task, condition, run.method, _image_hw(run.policy_cfg), cache)
+        cell_id = _fingerprint(cfg, run.path, digest, env_cfg)
+        fingerprint = _fingerprint(cfg, run.path, digest, env_cfg, part) if cfg.shard.sharded else cell_id
+        record = done.get(fingerprint)
+        if record is None:
+            record = {
+                "fingerprint": fingerprint,
+                **_evaluate(cfg, run, condition, policy, pre, post, env_cfg, part, out),
+            }
+            _append_cell(out / "cells.jsonl", record)
+        cells.append((cell_id, record))
+        progress.update()
+    return cells
+
+
+def _write_results(
+    cfg: BenchmarkConfig, out: Path, cells: list[tuple[str, dict]], skipped: list[tuple[str, str, str]], part: range
+) -> None:
+    """The table (printed too), the plot, episodes.json, run.json, and results.json last (a finished run)."""
+    rows = [record["row"] for _, record in cells]
+    episodes = [e for _, record in cells for e in record["episodes"]]
+    timing = [record["timing"] for _, record in cells]
     table = format_table(rows, skipped)
     print(table)
     binned = plot_success_vs_magnitude(
@@ -357,16 +439,43 @@ def run_benchmark(cfg: BenchmarkConfig) -> Path:
     )
     (out / "table.txt").write_text(table + "\n")
     _write_json(out / "episodes.json", episodes)
-    _write_json(out / "run.json", {
-        "config": asdict(cfg),
-        "skipped": [{"task": t, "method": m, "reason": why} for t, m, why in skipped],
-        "timing": timing,
-        "total_seconds": sum(t["seconds"] for t in timing),
-        "by_magnitude": binned,
-    })
+    _write_json(
+        out / "run.json",
+        {
+            "config": asdict(cfg),
+            "skipped": [{"task": t, "method": m, "reason": why} for t, m, why in skipped],
+            "timing": timing,
+            "total_seconds": sum(t["seconds"] for t in timing),
+            "by_magnitude": binned,
+        },
+    )
     results = {"rows": rows, "command": command_line(), "versions": _versions()}
     if cfg.shard.sharded:  # what a merge needs: where this part lies, and each cell's unsharded fingerprint
-        results["shard"] = {**asdict(cfg.shard), "episodes": [part.start, part.stop], "cells": cell_ids}
+        results["shard"] = {
+            **asdict(cfg.shard),
+            "episodes": [part.start, part.stop],
+            "cells": [cell_id for cell_id, _ in cells],
+        }
     _write_json(out / "results.json", results)
     print(f"results: {out / 'results.json'}  plot: {out / 'success_vs_magnitude.png'}")
+
+
+def run_benchmark(cfg: BenchmarkConfig) -> Path:
+    """Every cell of cfg into its output folder (resuming the cells an earlier run there finished); the folder."""
+    if not cfg.tasks:  # a config without tasks is valid (the shared settings), but there is nothing to run
+        raise ConfigError(
+            "--tasks is empty; give e.g. tasks: [{task: AlohaTransferCube-v0, checkpoints: {act: <folder>}}] "
+            "in --config_path"
+        )
+    out = _output_dir(cfg)
+    torch.set_num_threads(max(1, cfg.num_threads))
+    conditions, skipped = _conditions(cfg)
+    runs, no_checkpoint = _methods(cfg)
+    part = cfg.episodes()
+    done = _done_cells(out / "cells.jsonl")
+    cells = []
+    with tqdm(total=len(runs) * len(conditions), desc="benchmark cells", unit="cell") as progress:
+        for run in runs:
+            cells += _method_cells(cfg, run, conditions, part, out, done, progress)
+    _write_results(cfg, out, cells, skipped + no_checkpoint, part)
     return out

@@ -34,8 +34,11 @@ def binned_rates(magnitudes, successes, edges: np.ndarray) -> list[dict]:
     out = []
     for b in range(len(edges) - 1):
         hit = successes[index == b]
-        row = {"magnitude": [float(edges[b]), float(edges[b + 1])], "n_episodes": int(hit.size),
-               "n_success": int(hit.sum())}
+        row = {
+            "magnitude": [float(edges[b]), float(edges[b + 1])],
+            "n_episodes": int(hit.size),
+            "n_success": int(hit.sum()),
+        }
         if hit.size:
             row["success_rate"] = row["n_success"] / hit.size
             row["ci95"] = list(wilson_interval(row["n_success"], hit.size))

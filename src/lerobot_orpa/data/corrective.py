@@ -3,9 +3,10 @@
 A frame pairs the (perturbed) observation at t with the reference action at t, the perturbed action at t,
 and the episode's feedback label. Both actions are one (14,) row a frame: a trainer builds their chunks with
 lerobot's delta-timestamp window over the episode (act_orpa reads `observation.perturbed_action` so), which
-keeps a sample as cheap to load as a demo's and the columns plain enough for lerobot's aggregate_datasets. Every frame of a perturbed episode carries its feedback,
-also before the perturbation starts: the label says what went wrong in this episode, and the residual
-target (reference - perturbed) is zero there anyway. `good` episodes have perturbed == reference.
+keeps a sample as cheap to load as a demo's and the columns plain enough for lerobot's aggregate_datasets.
+Every frame of a perturbed episode carries its feedback, also before the perturbation starts: the label says
+what went wrong in this episode, and the residual target (reference - perturbed) is zero there anyway. `good`
+episodes have perturbed == reference.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import numpy as np
 from datasets.features.features import require_storage_embed
 from lerobot.datasets import dataset_writer
 
+from lerobot_orpa.core.feedback import DATASET_FEATURES, PERTURBED_ACTION
 from lerobot_orpa.data.execution import Execution
 from lerobot_orpa.data.perturbation import EpisodeSpec, perceived
 from lerobot_orpa.data.source import (
@@ -29,16 +31,15 @@ from lerobot_orpa.data.source import (
     DemoSource,
     SourceEpisode,
 )
-from lerobot_orpa.feedback import DATASET_FEATURES, PERTURBED_ACTION
 
 
 def features(source: DemoSource, cameras: list[str], env_dim: int | None) -> dict:
     src = source.dataset.features
     out = {key: _plain(src[key]) for key in (STATE, ACTION)}
     if env_dim is not None:
-        out[ENV_STATE] = _plain(src[ENV_STATE]) if ENV_STATE in src else {
-            "dtype": "float32", "shape": (env_dim,), "names": None
-        }
+        out[ENV_STATE] = (
+            _plain(src[ENV_STATE]) if ENV_STATE in src else {"dtype": "float32", "shape": (env_dim,), "names": None}
+        )
     for key in cameras:
         out[key] = _plain(src[key])
     out.update(DATASET_FEATURES)
@@ -58,21 +59,29 @@ def camera_size(source: DemoSource, key: str) -> tuple[int, int]:
     return int(shape["height"]), int(shape["width"])
 
 
-def write_episode(dataset, source: DemoSource, episode: SourceEpisode, spec: EpisodeSpec, execution: Execution,
-                  cameras: list[str], task: str | None, perceived_env_state: bool) -> None:
+def write_episode(
+    dataset,
+    source: DemoSource,
+    episode: SourceEpisode,
+    spec: EpisodeSpec,
+    execution: Execution,
+    cameras: list[str],
+    task: str | None,
+    perceived_env_state: bool,
+) -> None:
     """One corrective episode through lerobot's writer: frame by frame (add_frame) where cameras need their
     images staged, else the whole episode at once (save_episode's episode_data, lerobot's own buffer layout),
     which spares 400 per-frame calls."""
     n = len(episode.action)
     resim = execution.state is not None
     env = execution.env_state if resim else episode.env_state
-    if resim and perceived_env_state and not spec.good:
+    if resim and perceived_env_state and not spec.fault.good:
         env = perceived(env, task, spec)
     columns = {
         STATE: np.asarray(execution.state if resim else episode.state, np.float32),
         ACTION: np.asarray(episode.action if execution.target is None else execution.target, np.float32),
         PERTURBED_ACTION: np.asarray(execution.perturbed, np.float32),
-        **{key: np.repeat(value[None], n, axis=0) for key, value in spec.feedback().as_frame().items()},
+        **{key: np.repeat(value[None], n, axis=0) for key, value in spec.fault.feedback().as_frame().items()},
     }
     if ENV_STATE in dataset.features:
         columns[ENV_STATE] = np.asarray(env, np.float32)
@@ -85,10 +94,18 @@ def write_episode(dataset, source: DemoSource, episode: SourceEpisode, spec: Epi
                 dataset.add_frame({**frame, "task": episode.task})
             dataset.save_episode()
         else:
-            dataset.save_episode(episode_data={
-                **columns, "size": n, "task": [episode.task] * n, "episode_index": dataset.meta.total_episodes,
-                "frame_index": np.arange(n), "timestamp": np.arange(n) / dataset.fps, "index": [], "task_index": [],
-            })
+            dataset.save_episode(
+                episode_data={
+                    **columns,
+                    "size": n,
+                    "task": [episode.task] * n,
+                    "episode_index": dataset.meta.total_episodes,
+                    "frame_index": np.arange(n),
+                    "timestamp": np.arange(n) / dataset.fps,
+                    "index": [],
+                    "task_index": [],
+                }
+            )
     for path in execution.image_files.values():
         Path(path).unlink()
 

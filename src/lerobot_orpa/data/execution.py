@@ -17,9 +17,15 @@ from pathlib import Path
 
 import numpy as np
 
+from lerobot_orpa.core.robot import JOINT_DIM
 from lerobot_orpa.data.perturbation import EpisodeSpec
+from lerobot_orpa.errors import OrpaError
 from lerobot_orpa.kinematics import AlohaKinematics, KinematicsError
 from lerobot_orpa.sim import AlohaSim, EEPerturbation, scripted_trajectory
+
+
+class ExecutionError(OrpaError, ValueError):
+    """A demo whose perturbed execution cannot be computed; the message names the episode and the fix."""
 
 
 @dataclass
@@ -63,49 +69,52 @@ def _sim(job: Job) -> AlohaSim:
 
 
 def run(job: Job) -> Execution:
-    spec = job.spec
+    spec, fault = job.spec, job.spec.fault
     try:
         if not spec.execution:
             return Execution(_kinematic(job)) if spec.mode == "kinematic" else _resim(job)
         # An execution error: the base commands the demo (its chunk), the arm runs it shifted (resim states).
         execution = _resim(job) if spec.mode == "resim" else Execution(job.reference)
         execution.perturbed = job.reference.copy()
-        execution.target = _kinematics().offset_trajectory(job.reference, spec.arm, -spec.offset, start=spec.start_step)
+        execution.target = _kinematics().offset_trajectory(
+            job.reference, fault.arm, -fault.offset, start=spec.start_step
+        )
         return execution
     except KinematicsError as e:
         raise KinematicsError(
-            f"corrective episode {spec.episode_index} (source episode {spec.source_episode}, {spec.word} "
-            f"{spec.magnitude:.3f} on the {spec.arm} arm): {e}; lower --magnitude_max (--rotation_magnitude_max "
+            f"corrective episode {spec.episode_index} (source episode {spec.source_episode}, {fault.word} "
+            f"{fault.size:.3f} on the {fault.arm} arm): {e}; lower --magnitude_max (--rotation_magnitude_max "
             "for a rotation word)"
         ) from e
 
 
 def _kinematic(job: Job, frame_by_frame: bool = False) -> np.ndarray:
-    spec = job.spec
-    if spec.good:
+    spec, fault = job.spec, job.spec.fault
+    if fault.good:
         return job.reference.copy()
-    return _kinematics().offset_trajectory(job.reference, spec.arm, spec.offset, start=spec.start_step,
-                                           frame_by_frame=frame_by_frame)
+    return _kinematics().offset_trajectory(
+        job.reference, fault.arm, fault.offset, start=spec.start_step, frame_by_frame=frame_by_frame
+    )
 
 
 def _resim(job: Job) -> Execution:
     spec = job.spec
-    if spec.good:
+    if spec.fault.good:
         actions = job.reference.copy()
     elif job.replan:
-        perturbation = EEPerturbation(spec.arm, spec.offset, start_step=spec.start_step)
+        perturbation = EEPerturbation(spec.fault, start_step=spec.start_step)
         actions = scripted_trajectory(job.task, job.object_pose, perturbation)
     else:
         actions = _kinematic(job, frame_by_frame=True)  # MuJoCo runs them: shift_joints' own bits
     if len(actions) != len(job.reference):
-        raise ValueError(
+        raise ExecutionError(
             f"source episode {spec.source_episode} has {len(job.reference)} frames but the re-planned demo has "
             f"{len(actions)}; --mode=resim needs demos from lerobot-orpa-sim-record (or use --mode=kinematic)"
         )
     sim = _sim(job)
     sim.reset(job.object_pose)
     n = len(actions)
-    state, env = np.zeros((n, 14), np.float32), None
+    state, env = np.zeros((n, JOINT_DIM), np.float32), None
     frames = {}
     for cam in job.cameras:
         path = Path(job.image_dir) / f"episode_{spec.episode_index:06d}_{cam}.npy"

@@ -15,7 +15,8 @@ from lerobot.datasets.aggregate import aggregate_datasets, validate_all_metadata
 from lerobot.datasets.dataset_metadata import LeRobotDatasetMetadata
 
 from lerobot_orpa.data.source import EPISODE_RECORD, RUN_RECORD, read_records
-from lerobot_orpa.data.staging import staged_root
+from lerobot_orpa.data.staging import check_apart, staged_root
+from lerobot_orpa.shard import ShardFolderError
 
 # sim-record settings that say how or where a shard ran, not what it recorded.
 LOCAL_FIELDS = ("root", "shard", "num_workers", "overwrite", "push_to_hub")
@@ -24,14 +25,7 @@ LOCAL_FIELDS = ("root", "shard", "num_workers", "overwrite", "push_to_hub")
 def check_output(root: Path, shards: list[Path]) -> None:
     """The merged folder must be none of the shards, nor hold one, nor lie inside one: --overwrite=true would
     otherwise replace what the merge reads."""
-    out = Path(root).resolve()
-    for i, shard in enumerate(shards):
-        inside = Path(shard).resolve()
-        if out == inside or out in inside.parents or inside in out.parents:
-            raise ValueError(
-                f"--root={root} is, contains or is inside --shards[{i}]={shard}; write the merge to a folder "
-                "outside the shards"
-            )
+    check_apart(root, "--root", {f"--shards[{i}]": shard for i, shard in enumerate(shards)})
 
 
 def config_diff(first: dict, other: dict, local: tuple[str, ...]) -> list[str]:
@@ -43,14 +37,14 @@ def config_diff(first: dict, other: dict, local: tuple[str, ...]) -> list[str]:
 def check_order(index: int, count: int, position: int, n_shards: int, name: str) -> None:
     """Shard `index` of `count` given as --shards[position] of n_shards: all of one run's shards, in order."""
     if count == 1 and n_shards > 1:
-        raise ValueError(
+        raise ShardFolderError(
             f"--shards[{position}]={name} is a whole run (--shard.count=1), not a shard; give the folders of one "
             "run's --shard.index=0..N-1 with --shard.count=N"
         )
     if count != n_shards:
-        raise ValueError(f"--shards has {n_shards} folders for a run of --shard.count={count}; give all {count}")
+        raise ShardFolderError(f"--shards has {n_shards} folders for a run of --shard.count={count}; give all {count}")
     if index != position:
-        raise ValueError(
+        raise ShardFolderError(
             f"--shards[{position}]={name} is shard {index}; give the folders in --shard.index order (0..{count - 1})"
         )
 
@@ -59,7 +53,7 @@ def _metadata(repo_id: str, shards: list[Path]) -> list[LeRobotDatasetMetadata]:
     metas = []
     for i, shard in enumerate(shards):
         if not (shard / "meta" / "info.json").is_file():
-            raise FileNotFoundError(
+            raise ShardFolderError(
                 f"--shards[{i}]={shard} is not a LeRobotDataset folder (no meta/info.json); give the --root of each "
                 "shard's run"
             )
@@ -67,7 +61,7 @@ def _metadata(repo_id: str, shards: list[Path]) -> list[LeRobotDatasetMetadata]:
         try:
             validate_all_metadata([metas[0], metas[-1]])
         except ValueError as e:
-            raise ValueError(
+            raise ShardFolderError(
                 f"--shards[{i}]={shard} does not fit --shards[0]={shards[0]} (fps, robot type or features differ: "
                 f"{str(e)[:300]}); merge the shards of one run"
             ) from e
@@ -83,7 +77,7 @@ def _records(shards: list[Path], metas: list[LeRobotDatasetMetadata]) -> list[di
     for i, (shard, meta) in enumerate(zip(shards, metas, strict=True)):
         records = read_records(shard) if have[i] else {}
         if sorted(records) != list(range(meta.total_episodes)):
-            raise ValueError(
+            raise ShardFolderError(
                 f"--shards[{i}]={shard} has {len(records)} {EPISODE_RECORD} records for its {meta.total_episodes} "
                 "episodes (0..n-1 each once); the shards of a run write one per episode: is it one of them?"
             )
@@ -100,20 +94,25 @@ def _run_record(shards: list[Path], root: Path) -> dict | None:
     runs = []
     for i, shard in enumerate(shards):
         if not have[i]:
-            raise ValueError(f"--shards[{i}]={shard} has no {RUN_RECORD}, --shards[0] has: they are not shards of one run")
+            raise ShardFolderError(
+                f"--shards[{i}]={shard} has no {RUN_RECORD}, --shards[0] has: they are not shards of one run"
+            )
         runs.append(json.loads((shard / RUN_RECORD).read_text()))
         shard_cfg = runs[-1]["config"].get("shard", {"index": 0, "count": 1})
         check_order(shard_cfg["index"], shard_cfg["count"], i, len(shards), str(shard))
         diff = config_diff(runs[0]["config"], runs[-1]["config"], LOCAL_FIELDS)
         if diff:
-            raise ValueError(
+            raise ShardFolderError(
                 f"--shards[{i}]={shard} recorded another run than --shards[0] ({'; '.join(diff)}); merge the shards "
                 "of one lerobot-orpa-sim-record command"
             )
     config = {**runs[0]["config"], "root": str(root), "shard": {"index": 0, "count": 1}}
-    return {"config": config, "episodes": [0, config["num_episodes"]],
-            "seeds_kept": [s for run in runs for s in run["seeds_kept"]],
-            "seeds_failed": [s for run in runs for s in run["seeds_failed"]]}
+    return {
+        "config": config,
+        "episodes": [0, config["num_episodes"]],
+        "seeds_kept": [s for run in runs for s in run["seeds_kept"]],
+        "seeds_failed": [s for run in runs for s in run["seeds_failed"]],
+    }
 
 
 def merge_shards(shards: list[str | Path], repo_id: str, root: str | Path, overwrite: bool = False) -> Path:

@@ -1,4 +1,4 @@
-"""What one corrective episode is (EpisodeSpec) and how its perturbed execution is computed.
+"""What one corrective episode is (EpisodeSpec: a core Fault on one demo, from a step on) and how they are drawn.
 
 All randomness is drawn up front in the main process from --seed (sample_specs), so results do not depend
 on the number of workers or their scheduling; workers only run the deterministic computations here.
@@ -10,29 +10,25 @@ EEPerturbation keeps every phase's timing, so step t of both executions is the s
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
-import mink
 import numpy as np
 
-from lerobot_orpa.feedback import DIRECTIONS, ROTATIONS, Feedback, rotation_range
-from lerobot_orpa.kinematics import rotation_from_rpy
-from lerobot_orpa.sim import INSERTION, PHASES
+from lerobot_orpa.core.fault import GOOD, Fault
+from lerobot_orpa.core.feedback import ROTATIONS, rotation_range
+from lerobot_orpa.core.robot import ARMS
 
 MODES = ("resim", "kinematic")
-ARM_CHOICES = ("left", "right", "both")
-START = "start"
+ARM_CHOICES = (*ARMS, "both")
 
 
 @dataclass
 class EpisodeSpec:
-    """One corrective episode: which demo, which error, from when. word 'good' = unperturbed."""
+    """One corrective episode: which demo, which fault, from when. A `good` fault leaves the demo as it is."""
 
     episode_index: int
     source_episode: int  # position of the demo in the source dataset
-    word: str
-    magnitude: float
-    arm: str
+    fault: Fault
     start_phase: str
     start_step: int
     seed: int
@@ -42,38 +38,21 @@ class EpisodeSpec:
     # is the command that makes the shifted arm execute the demo.
     execution: bool = False
 
-    @property
-    def good(self) -> bool:
-        return self.word == "good"
-
-    @property
-    def offset(self) -> np.ndarray:
-        """World-frame offset of the arm's grip point (dx, dy, dz, droll, dpitch, dyaw): the error seen."""
-        if self.good:
-            return np.zeros(6)
-        return DIRECTIONS[self.word].astype(np.float64) * self.magnitude
-
-    def feedback(self) -> Feedback:
-        if self.good:
-            return Feedback("good")
-        return Feedback.directional(self.word, self.magnitude, self.arm)
-
     def record(self) -> dict:
-        return {**asdict(self), "offset": self.offset.tolist()}
-
-
-def start_step(task: str | None, phase: str) -> int:
-    if phase == START:
-        return 0
-    if task is None:
-        raise ValueError(
-            f"--start_phase={phase!r} needs the sim task to look up its phases, and it could not be inferred "
-            "from the source; pass --task or use --start_phase=start"
-        )
-    phases = dict(PHASES[task])
-    if phase not in phases:
-        raise ValueError(f"unknown --start_phase={phase!r} for {task}; use 'start' or one of {list(phases)}")
-    return phases[phase]
+        """The episode's line of meta/orpa_episodes.jsonl."""
+        return {
+            "episode_index": self.episode_index,
+            "source_episode": self.source_episode,
+            "word": self.fault.word,
+            "magnitude": self.fault.size,
+            "arm": self.fault.arm,
+            "start_phase": self.start_phase,
+            "start_step": self.start_step,
+            "seed": self.seed,
+            "mode": self.mode,
+            "execution": self.execution,
+            "offset": self.fault.offset.tolist(),
+        }
 
 
 def sample_specs(
@@ -114,7 +93,7 @@ def sample_specs(
     execution = set(chosen.tolist())
     specs = []
     for i in range(n):
-        word = "good" if i in good else str(rng.choice(directions))
+        word = GOOD if i in good else str(rng.choice(directions))
         low, high = rotations if word in ROTATIONS else (magnitude_min, magnitude_max)
         magnitude = 0.0 if i in good else float(rng.uniform(low, high))
         side = str(rng.choice(("left", "right"))) if arm == "both" else arm
@@ -123,9 +102,7 @@ def sample_specs(
             EpisodeSpec(
                 episode_index=i,
                 source_episode=i // episodes_per_demo,
-                word=word,
-                magnitude=magnitude,
-                arm=side,
+                fault=Fault(word, magnitude, side),
                 start_phase=start_phase,
                 start_step=first_step,
                 seed=int(rng.integers(2**31)),
@@ -137,16 +114,8 @@ def sample_specs(
 
 
 def perceived(env_state: np.ndarray, task: str, spec: EpisodeSpec) -> np.ndarray:
-    """The object pose(s) as a perception failure would report them: the arm's target moved by the offset.
-
-    The target is the object the arm grasps (transfer: the cube; insertion: left = socket, right = peg),
-    translated by the offset and rotated about the world axes by its rotation, from the start step on.
-    """
+    """The (T, d) object poses as a perception failure reports them: the fault's displacement of the arm's object
+    (Fault.displace) from the start step on."""
     out = np.array(env_state, dtype=np.float64, copy=True)
-    base = 7 if (task == INSERTION and spec.arm == "left") else 0
-    offset = spec.offset
-    rot = rotation_from_rpy(*offset[3:])
-    for t in range(spec.start_step, len(out)):
-        out[t, base : base + 3] += offset[:3]
-        out[t, base + 3 : base + 7] = (rot @ mink.SO3(out[t, base + 3 : base + 7]).normalize()).wxyz
+    out[spec.start_step :] = spec.fault.displace(out[spec.start_step :], task)
     return out

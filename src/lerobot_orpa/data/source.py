@@ -13,20 +13,21 @@ from pathlib import Path
 
 import numpy as np
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
 
-from lerobot_orpa.sim import TASKS
-from lerobot_orpa.sim.tasks import ENV_STATE_DIM
+from lerobot_orpa.core.robot import JOINT_DIM
+from lerobot_orpa.core.tasks import ENV_STATE_DIM, TASKS, check_task
+from lerobot_orpa.errors import OrpaError
 
-ACTION = "action"
-STATE = "observation.state"
-ENV_STATE = "observation.environment_state"
-IMAGE_PREFIX = "observation.images."
+STATE = OBS_STATE
+ENV_STATE = OBS_ENV_STATE
+IMAGE_PREFIX = f"{OBS_IMAGES}."
 EPISODE_RECORD = Path("meta") / "orpa_episodes.jsonl"
 RUN_RECORD = Path("meta") / "orpa_sim_record.json"  # lerobot-orpa-sim-record's config and seeds
-ACTION_DIM = 14
+ACTION_DIM = JOINT_DIM
 
 
-class SourceError(ValueError):
+class SourceError(OrpaError, ValueError):
     """A source dataset that cannot be perturbed; the message names the flag and the fix."""
 
 
@@ -115,9 +116,7 @@ class DemoSource:
 
     def _infer_task(self, task: str | None) -> str | None:
         if task is not None:
-            if task not in TASKS:
-                raise SourceError(f"unknown --task={task!r}; use one of {list(TASKS)}")
-            return task
+            return check_task(task)
         recorded = {r.get("task") for r in self.records.values()} - {None}
         if len(recorded) == 1 and (only := recorded.pop()) in TASKS:
             return only

@@ -1,4 +1,4 @@
-"""Operator feedback devices: what the person says about the robot's error, as lerobot_orpa.feedback.Feedback."""
+"""Operator feedback devices: what the person says about the robot's error, as lerobot_orpa.core.feedback.Feedback."""
 
 from .configs import (
     FeedbackDeviceConfig,
@@ -9,7 +9,10 @@ from .configs import (
 )
 from .device import FeedbackDevice, FeedbackDeviceError, NoFeedbackDevice
 from .events import EventError, FeedbackEvent, parse_events
+from .keyboard import KeyboardFeedbackDevice
 from .keymap import ARM_KEYS, CLEAR_KEYS, HELP, KEYMAP, RECORDING_KEYS, KeyFeedback, MagnitudeSteps
+from .scripted import ScriptedFeedbackDevice
+from .socket_device import SocketFeedbackDevice
 
 
 def make_feedback_device(cfg: FeedbackDeviceConfig, events: dict | None = None) -> FeedbackDevice:
@@ -17,16 +20,10 @@ def make_feedback_device(cfg: FeedbackDeviceConfig, events: dict | None = None) 
     read and checked here (or earlier, by cfg.validate())."""
     steps = cfg.steps
     if isinstance(cfg, KeyboardFeedbackDeviceConfig):
-        from .keyboard import KeyboardFeedbackDevice
-
         return KeyboardFeedbackDevice(steps, events)
     if isinstance(cfg, ScriptedFeedbackDeviceConfig):
-        from .scripted import ScriptedFeedbackDevice
-
         return ScriptedFeedbackDevice(events=cfg.script(), steps=steps, recording_events=events)
     if isinstance(cfg, SocketFeedbackDeviceConfig):
-        from .socket_device import SocketFeedbackDevice
-
         return SocketFeedbackDevice(cfg.host, cfg.port, steps=steps, events=events)
     return NoFeedbackDevice(steps, events)
 

@@ -8,7 +8,7 @@ import draccus
 
 from lerobot_orpa.errors import ConfigError
 
-from .events import EventError, FeedbackEvent, read_events
+from .events import EventError, EventsFileError, FeedbackEvent, read_events
 from .keymap import MagnitudeSteps
 
 
@@ -21,6 +21,9 @@ class FeedbackDeviceConfig(draccus.ChoiceRegistry):
     rotation_step: float = 0.05
     max_steps: int = 10
     shift_steps: int = 5
+
+    def __post_init__(self):
+        _ = self.steps  # MagnitudeSteps checks the --feedback.*_step(s) flags
 
     @property
     def type(self) -> str:
@@ -55,15 +58,16 @@ class ScriptedFeedbackDeviceConfig(FeedbackDeviceConfig):
     path: str = ""
 
     def __post_init__(self):
+        super().__post_init__()
         if not self.path:
-            raise ValueError("--feedback.path is empty; give the events file (JSON lines) or - for stdin")
+            raise ConfigError("--feedback.path is empty; give the events file (JSON lines) or - for stdin")
         self._script: list[FeedbackEvent] | None = None
 
     def validate(self) -> None:
         """Raises ConfigError, which lerobot's parser prints as the message itself."""
         try:
             self.script()
-        except (EventError, FileNotFoundError) as e:
+        except (EventError, EventsFileError) as e:
             raise ConfigError(str(e)) from e
 
     def script(self) -> list[FeedbackEvent]:
@@ -82,5 +86,6 @@ class SocketFeedbackDeviceConfig(FeedbackDeviceConfig):
     port: int = 5557
 
     def __post_init__(self):
+        super().__post_init__()
         if not 0 <= self.port < 65536:
-            raise ValueError(f"--feedback.port={self.port}; use a TCP port in 0..65535 (0 = any free port)")
+            raise ConfigError(f"--feedback.port={self.port}; use a TCP port in 0..65535 (0 = any free port)")

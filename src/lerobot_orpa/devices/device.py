@@ -1,7 +1,7 @@
 """FeedbackDevice: where operator feedback comes from during a session (keyboard, script, socket).
 
 Not lerobot's `Teleoperator.send_feedback` (robot -> teleop haptics): this is what the person says about
-the robot's error, as lerobot_orpa.feedback.Feedback. The feedback holds until replaced or cleared and is
+the robot's error, as lerobot_orpa.core.feedback.Feedback. The feedback holds until replaced or cleared and is
 read once per control step with poll(step). A device that breaks never stops the robot: poll logs the
 failure once and answers `none` from then on, so the policy falls back to plain ACT.
 """
@@ -15,18 +15,19 @@ import time
 
 from lerobot.utils.keyboard_input import apply_recording_control
 
-from lerobot_orpa.feedback import NO_FEEDBACK, Feedback
+from lerobot_orpa.core.feedback import NO_FEEDBACK, Feedback
+from lerobot_orpa.errors import OrpaError
 
 from .keymap import RECORDING_KEYS, KeyFeedback, MagnitudeSteps
 
 logger = logging.getLogger(__name__)
 
 
-class FeedbackDeviceError(RuntimeError):
+class FeedbackDeviceError(OrpaError, RuntimeError):
     """The feedback device stopped working (lost terminal, dead socket, ...)."""
 
 
-class FeedbackDevice(abc.ABC):
+class FeedbackDevice(abc.ABC):  # noqa: B024  every hook has a default; subclasses override some
     """events: lerobot's recording-control flags (exit_early / rerecord_episode / stop_recording) that the
     recording keys set, shared with lerobot's record loop; None to ignore those keys."""
 
@@ -89,8 +90,9 @@ class FeedbackDevice(abc.ABC):
             self._update(step)
         except Exception as e:  # a broken device must not stop the robot
             self.failed = True
-            logger.error("operator feedback device failed (%s: %s); continuing with no feedback (plain ACT)",
-                         type(e).__name__, e)
+            logger.error(
+                "operator feedback device failed (%s: %s); continuing with no feedback (plain ACT)", type(e).__name__, e
+            )
             return NO_FEEDBACK
         with self._lock:
             return self._current

@@ -17,7 +17,8 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from lerobot_orpa.feedback import DATASET_FEATURES, DIRECTIONS, FEEDBACK_VECTOR, ROTATIONS, Feedback, FeedbackError
+from lerobot_orpa.core.feedback import DATASET_FEATURES, DIRECTIONS, FEEDBACK_VECTOR, ROTATIONS, Feedback, FeedbackError
+from lerobot_orpa.errors import OrpaError
 
 from .keymap import ARM_KEYS, CLEAR_KEYS, KEYMAP, RECORDING_KEYS, MagnitudeSteps, is_mapped
 
@@ -25,8 +26,12 @@ FIELDS = {"episode", "step", "t", "key", "token", "magnitude", "vector", "arm"}
 AXES = DATASET_FEATURES[FEEDBACK_VECTOR]["names"]
 
 
-class EventError(ValueError):
+class EventError(OrpaError, ValueError):
     """A feedback event that cannot be used; the message starts with where it was read (file:line, peer)."""
+
+
+class EventsFileError(OrpaError, FileNotFoundError):
+    """--feedback.path names no file."""
 
 
 @dataclass(frozen=True)
@@ -97,9 +102,9 @@ def parse_event(obj: object, where: str, steps: MagnitudeSteps) -> FeedbackEvent
         return FeedbackEvent(obj.get("episode"), obj.get("step"), obj.get("t"), _key(obj, where), None)
     token, arm = obj["token"], obj.get("arm", 0)
     if not isinstance(token, str):
-        raise EventError(f"{where}: `token` must be a feedback word such as \"too_left\", got {token!r}")
+        raise EventError(f'{where}: `token` must be a feedback word such as "too_left", got {token!r}')
     if not isinstance(arm, (str, int)) or isinstance(arm, bool):
-        raise EventError(f"{where}: `arm` must be \"both\", \"left\", \"right\" or 0, 1, 2, got {arm!r}")
+        raise EventError(f'{where}: `arm` must be "both", "left", "right" or 0, 1, 2, got {arm!r}')
     try:
         if "vector" in obj:
             if "magnitude" in obj:
@@ -127,7 +132,7 @@ def parse_event(obj: object, where: str, steps: MagnitudeSteps) -> FeedbackEvent
 def _key(obj: dict, where: str) -> str:
     key = obj["key"]
     if not isinstance(key, str) or not key:
-        raise EventError(f"{where}: `key` must be a key name such as \"a\" or \"space\", got {key!r}")
+        raise EventError(f'{where}: `key` must be a key name such as "a" or "space", got {key!r}')
     if not is_mapped(key):
         raise EventError(
             f"{where}: key {key!r} is not mapped; use a feedback key ({'/'.join(KEYMAP)}, upper case = Shift), "
@@ -188,5 +193,5 @@ def read_events(path: str, steps: MagnitudeSteps) -> list[FeedbackEvent]:
         return parse_events(sys.stdin.buffer.read(), "<stdin>", steps)
     file = Path(path)
     if not file.is_file():
-        raise FileNotFoundError(f"--feedback.path={path}: no such events file")
+        raise EventsFileError(f"--feedback.path={path}: no such events file")
     return parse_events(file.read_bytes(), str(file), steps)

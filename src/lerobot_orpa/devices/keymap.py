@@ -9,7 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from lerobot_orpa.feedback import DIRECTIONS, NO_FEEDBACK, ROTATIONS, Feedback
+from lerobot_orpa.core.feedback import DIRECTIONS, NO_FEEDBACK, ROTATIONS, Feedback
+from lerobot_orpa.errors import ConfigError
 
 # key -> feedback word. Table-plane words on w/a/s/d as the operator faces the table (+y away).
 KEYMAP = {
@@ -26,7 +27,7 @@ KEYMAP = {
     "g": "good",
 }
 CLEAR_KEYS = ("space", "backspace")  # drop all feedback: back to plain ACT
-ARM_KEYS = {"0": 0, "1": 1, "2": 2}  # both / left / right (lerobot_orpa.feedback.ARMS)
+ARM_KEYS = {"0": 0, "1": 1, "2": 2}  # both / left / right (lerobot_orpa.core.feedback.ARMS)
 # lerobot's recording controls (lerobot.utils.keyboard_input.init_keyboard_listener), kept as they are.
 RECORDING_KEYS = {"right": "right", "n": "right", "left": "left", "r": "left", "esc": "esc", "q": "esc"}
 
@@ -55,9 +56,11 @@ class MagnitudeSteps:
 
     def __post_init__(self):
         if self.translation_step <= 0 or self.rotation_step <= 0:
-            raise ValueError("feedback.translation_step and feedback.rotation_step must be positive")
+            raise ConfigError("--feedback.translation_step and --feedback.rotation_step must be positive")
         if self.max_steps < 1 or not 1 <= self.shift_steps <= self.max_steps:
-            raise ValueError("feedback.max_steps must be >= 1 and 1 <= feedback.shift_steps <= feedback.max_steps")
+            raise ConfigError(
+                "--feedback.max_steps must be >= 1 and 1 <= --feedback.shift_steps <= --feedback.max_steps"
+            )
 
 
 class KeyFeedback:

@@ -22,17 +22,24 @@ import numpy as np
 from dm_control.rl.control import PhysicsError
 from gymnasium import spaces
 
-from lerobot_orpa.envs.configuration_aloha_orpa import OBS_TYPES
-from lerobot_orpa.envs.failure import (
-    ActionOffset,
-    FailureConfig,
-    displace_object,
-    draw_episode,
+from lerobot_orpa.core.feedback import (
+    ARMS,
+    ENV_KEYS,
+    FEEDBACK_ARM,
+    FEEDBACK_TOKEN,
+    FEEDBACK_VECTOR,
+    TOKEN_ID,
+    VECTOR_DIM,
+    VOCAB,
 )
+from lerobot_orpa.core.robot import JOINT_DIM
+from lerobot_orpa.core.tasks import ENV_STATE_DIM, FPS, TRANSFER_CUBE
+from lerobot_orpa.envs.configuration_aloha_orpa import check_observation
+from lerobot_orpa.envs.failure import ActionOffset, FailureConfig, draw_episode
 from lerobot_orpa.envs.operator import OperatorConfig, SimulatedOperator, grasp_step
-from lerobot_orpa.feedback import ARMS, TOKEN_ID, VECTOR_DIM, VOCAB
-from lerobot_orpa.sim import TRANSFER_CUBE, AlohaSim, scripted_trajectory
-from lerobot_orpa.sim.tasks import ENV_STATE_DIM
+from lerobot_orpa.kinematics import AlohaKinematics
+from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES
+from lerobot_orpa.sim import AlohaSim, scripted_trajectory
 
 # Reference grip poses per (task, true object pose, arm), shared by every env of the process: a benchmark
 # evaluates many methods and conditions on the same seeds, and each plan costs ~1-2 s.
@@ -45,7 +52,7 @@ def _as_config(cls, value):
 
 
 class AlohaOrpaGymEnv(gym.Env):
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": FPS}
 
     def __init__(
         self,
@@ -60,15 +67,9 @@ class AlohaOrpaGymEnv(gym.Env):
         reference_cache_dir: str | None = None,
     ):
         super().__init__()
-        if obs_type not in OBS_TYPES:
-            raise ValueError(f"env.obs_type={obs_type!r}; use one of {list(OBS_TYPES)}")
         self.task, self.obs_type, self.render_mode = task, obs_type, render_mode
         self.failure = _as_config(FailureConfig, failure)
-        if self.failure.condition == "perception_offset" and obs_type != "state":
-            raise ValueError(
-                "env.failure.condition=perception_offset displaces the object in observation.environment_state, "
-                "which only the state tier observes; use --env.obs_type=state (see docs/env.md)"
-            )
+        check_observation(obs_type, self.failure.condition)
         self.operator = SimulatedOperator(_as_config(OperatorConfig, operator))
         # Only the top camera, and only if observed or rendered into videos.
         cameras = ("top",) if (obs_type != "state" or render_mode == "rgb_array") else ()
@@ -78,10 +79,10 @@ class AlohaOrpaGymEnv(gym.Env):
         self._cache_dir = Path(reference_cache_dir) if reference_cache_dir else None
 
         obs = {
-            "agent_pos": spaces.Box(-1000.0, 1000.0, (14,), np.float64),
-            "feedback.token": spaces.Box(0, len(VOCAB) - 1, (1,), np.int64),
-            "feedback.vector": spaces.Box(-np.inf, np.inf, (VECTOR_DIM,), np.float32),
-            "feedback.arm": spaces.Box(0, len(ARMS) - 1, (1,), np.int64),
+            "agent_pos": spaces.Box(-1000.0, 1000.0, (JOINT_DIM,), np.float64),
+            ENV_KEYS[FEEDBACK_TOKEN]: spaces.Box(0, len(VOCAB) - 1, (1,), np.int64),
+            ENV_KEYS[FEEDBACK_VECTOR]: spaces.Box(-np.inf, np.inf, (VECTOR_DIM,), np.float32),
+            ENV_KEYS[FEEDBACK_ARM]: spaces.Box(0, len(ARMS) - 1, (1,), np.int64),
         }
         if obs_type == "state":
             obs["environment_state"] = spaces.Box(-1000.0, 1000.0, (ENV_STATE_DIM[task],), np.float64)
@@ -89,7 +90,7 @@ class AlohaOrpaGymEnv(gym.Env):
             shape = (observation_height, observation_width, 3)
             obs["pixels"] = spaces.Dict({"top": spaces.Box(0, 255, shape, np.uint8)})
         self.observation_space = spaces.Dict(obs)
-        self.action_space = spaces.Box(-1.0, 1.0, (14,), np.float32)  # gym-aloha's (joint targets exceed it)
+        self.action_space = spaces.Box(-1.0, 1.0, (JOINT_DIM,), np.float32)  # gym-aloha's (joint targets exceed it)
         self.episode = None
         self._frame = None
         self._obs = None  # the last observation, returned again if the physics blows up
@@ -97,14 +98,18 @@ class AlohaOrpaGymEnv(gym.Env):
 
     @property
     def task_description(self) -> str:
-        return "Transfer the cube to the left gripper." if self.task == TRANSFER_CUBE else "Insert the peg into the socket."
+        return (
+            "Transfer the cube to the left gripper."
+            if self.task == TRANSFER_CUBE
+            else "Insert the peg into the socket."
+        )
 
     def _reference(self, episode) -> tuple[np.ndarray, int]:
         """The arm's grip pose per step of the scripted demo for the true object pose, up to its grasp.
 
         Planned once per (task, pose, arm) per process, and once per reference_cache_dir if one is given.
         """
-        key = (self.task, episode.object_pose.tobytes(), episode.arm)
+        key = (self.task, episode.object_pose.tobytes(), episode.fault.arm)
         if key in _REFERENCES:
             return _REFERENCES[key]
         path = None
@@ -128,14 +133,15 @@ class AlohaOrpaGymEnv(gym.Env):
 
     def _plan_reference(self, episode) -> tuple[np.ndarray, int]:
         actions = scripted_trajectory(self.task, episode.object_pose)
-        grasp = grasp_step(actions, episode.arm)
+        arm = episode.fault.arm
+        grasp = grasp_step(actions, arm)
         if self._shadow is None:
             self._shadow = AlohaSim(self.task)
         self._shadow.reset(episode.object_pose)
-        poses = [np.concatenate(self._shadow.gripper_pose(episode.arm))]
+        poses = [np.concatenate(self._shadow.gripper_pose(arm))]
         for a in actions[: grasp + 1]:
             self._shadow.step(a)
-            poses.append(np.concatenate(self._shadow.gripper_pose(episode.arm)))
+            poses.append(np.concatenate(self._shadow.gripper_pose(arm)))
         return np.asarray(poses), grasp
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -147,18 +153,15 @@ class AlohaOrpaGymEnv(gym.Env):
         self._execute = None
         if ep.condition == "action_offset":
             if self._kinematics is None:
-                from lerobot_orpa.kinematics import AlohaKinematics
-                from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES
-
                 self._kinematics = AlohaKinematics(*SHIFT_TOLERANCES)
-            self._execute = ActionOffset(self._kinematics, ep.arm, ep.offset)
+            self._execute = ActionOffset(self._kinematics, ep.fault.arm, ep.offset)
         reference, grasp = self._reference(ep) if ep.condition != "none" else (None, 0)
-        self.operator.reset(ep.arm, reference, grasp, np.random.default_rng([self.failure.seed, episode_seed, 1]))
+        self.operator.reset(ep.fault.arm, reference, grasp, np.random.default_rng([self.failure.seed, episode_seed, 1]))
         self._seed = episode_seed
         return self._observation(), self._info()
 
     def step(self, action):
-        action = np.asarray(action, dtype=np.float64).reshape(14)
+        action = np.asarray(action, dtype=np.float64).reshape(JOINT_DIM)
         executed = self._execute(action) if self._execute is not None else action
         try:
             self._sim.step(executed)
@@ -167,7 +170,7 @@ class AlohaOrpaGymEnv(gym.Env):
             logging.warning("aloha_orpa seed %d step %d: %s; the episode ends as a failure", self._seed, self._t, err)
             return self._obs, 0.0, True, False, self._info(physics_error=True)
         self._t += 1
-        self.operator.observe(self._t, *self._sim.gripper_pose(self.episode.arm))
+        self.operator.observe(self._t, *self._sim.gripper_pose(self.episode.fault.arm))
         reward = self._sim.reward()
         success = reward == 4
         return self._observation(), float(reward), success, False, self._info(success)
@@ -179,15 +182,15 @@ class AlohaOrpaGymEnv(gym.Env):
 
     def grip_error(self) -> np.ndarray | None:
         """What the operator sees now: the faulty arm's pose error against the reference (operator.error)."""
-        return self.operator.error(self._t, *self._sim.gripper_pose(self.episode.arm))
+        return self.operator.error(self._t, *self._sim.gripper_pose(self.episode.fault.arm))
 
     def _observation(self) -> dict:
         frame = self.operator.feedback.as_frame()
-        obs = {"agent_pos": self._sim.qpos(), **{k.removeprefix("observation."): v for k, v in frame.items()}}
+        obs = {"agent_pos": self._sim.qpos(), **{ENV_KEYS[k]: v for k, v in frame.items()}}
         if self.obs_type == "state":
             state = self._sim.env_state()
             if self.episode.condition == "perception_offset":
-                state = displace_object(state, self.task, self.episode.arm, self.episode.offset)
+                state = self.episode.fault.displace(state, self.task)
             obs["environment_state"] = state
             self._frame = None
         else:
@@ -202,9 +205,9 @@ class AlohaOrpaGymEnv(gym.Env):
             "physics_error": physics_error,
             "feedback_token": TOKEN_ID[self.operator.feedback.token],
             "n_feedback": self.operator.n_feedback,
-            "failure_direction": self.episode.direction,
-            "failure_magnitude": self.episode.magnitude,
-            "failure_arm": self.episode.arm,
+            "failure_direction": self.episode.fault.word,
+            "failure_magnitude": self.episode.fault.size,
+            "failure_arm": self.episode.fault.arm,
         }
         if self.task == TRANSFER_CUBE:
             # Holding it needs both left fingers on a cube off the table, which gym-aloha scores 4: the
@@ -221,6 +224,14 @@ class AlohaOrpaGymEnv(gym.Env):
         fb = self.operator.feedback
         text = "feedback: none" if fb.token == "none" else f"feedback: {fb.token} ({ARMS[fb.arm]} arm)"
         scale = max(frame.shape[0] / 480, 0.3)
-        cv2.putText(frame, text, (8, int(24 * scale) + 4), cv2.FONT_HERSHEY_SIMPLEX, 0.7 * scale, (255, 255, 0),
-                    max(1, int(2 * scale)), cv2.LINE_AA)
+        cv2.putText(
+            frame,
+            text,
+            (8, int(24 * scale) + 4),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.7 * scale,
+            (255, 255, 0),
+            max(1, int(2 * scale)),
+            cv2.LINE_AA,
+        )
         return frame

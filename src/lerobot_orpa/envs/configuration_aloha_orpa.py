@@ -3,31 +3,40 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from functools import partial
 
+import gymnasium as gym
+from gymnasium.vector import AutoresetMode
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
+from lerobot.envs.utils import freeze_after_episode_end
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
 
+from lerobot_orpa.core.feedback import ENV_KEYS, FEEDBACK_VECTOR, VECTOR_DIM
+from lerobot_orpa.core.robot import JOINT_DIM
+from lerobot_orpa.core.tasks import ENV_STATE_DIM, EPISODE_STEPS, FPS, TRANSFER_CUBE, check_task
 from lerobot_orpa.envs.failure import FailureConfig
 from lerobot_orpa.envs.operator import OperatorConfig
-from lerobot_orpa.feedback import (
-    FEEDBACK_ARM,
-    FEEDBACK_TOKEN,
-    FEEDBACK_VECTOR,
-    VECTOR_DIM,
-)
+from lerobot_orpa.errors import ConfigError
 
 GYM_NAMESPACE = "gym_aloha_orpa"
-TASKS = ("AlohaTransferCube-v0", "AlohaInsertion-v0")
 OBS_TYPES = ("state", "pixels_agent_pos")
-ENV_STATE_DIM = {"AlohaTransferCube-v0": 7, "AlohaInsertion-v0": 14}
+
+
+def check_observation(obs_type: str, condition: str) -> None:
+    """What the env observes must be able to carry its failure condition."""
+    if obs_type not in OBS_TYPES:
+        raise ConfigError(f"env.obs_type={obs_type!r}; use one of {list(OBS_TYPES)}")
+    if condition == "perception_offset" and obs_type != "state":
+        raise ConfigError(
+            "env.failure.condition=perception_offset needs --env.obs_type=state (it displaces the object "
+            "in observation.environment_state; the vision tier has no equivalent, see docs/env.md)"
+        )
 
 
 def _make_one(gym_id: str, **kwargs):
     """gym.make by a module-level function: an AsyncVectorEnv worker unpickling it imports this package,
     which registers the gym ids."""
-    import gymnasium as gym
-
     return gym.make(gym_id, **kwargs)
 
 
@@ -44,9 +53,9 @@ class AlohaOrpaEnv(EnvConfig):
     per task, object pose and arm); they are always kept in memory for the process.
     """
 
-    task: str | None = "AlohaTransferCube-v0"
-    fps: int = 50
-    episode_length: int = 400
+    task: str | None = TRANSFER_CUBE
+    fps: int = FPS
+    episode_length: int = EPISODE_STEPS
     obs_type: str = "state"
     observation_height: int = 480
     observation_width: int = 640
@@ -57,8 +66,8 @@ class AlohaOrpaEnv(EnvConfig):
     operator: OperatorConfig = field(default_factory=OperatorConfig)
     features: dict[str, PolicyFeature] = field(
         default_factory=lambda: {
-            ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(14,)),
-            "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(14,)),
+            ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(JOINT_DIM,)),
+            "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(JOINT_DIM,)),
         }
     )
     features_map: dict[str, str] = field(
@@ -67,38 +76,27 @@ class AlohaOrpaEnv(EnvConfig):
             "agent_pos": OBS_STATE,
             "environment_state": OBS_ENV_STATE,
             "pixels/top": f"{OBS_IMAGES}.top",
-            "feedback.token": FEEDBACK_TOKEN,
-            "feedback.vector": FEEDBACK_VECTOR,
-            "feedback.arm": FEEDBACK_ARM,
+            **{key: feature for feature, key in ENV_KEYS.items()},
         }
     )
 
     def __post_init__(self):
-        if self.task not in TASKS:
-            raise ValueError(f"env.task={self.task!r}; use one of {list(TASKS)}")
-        if self.obs_type not in OBS_TYPES:
-            raise ValueError(f"env.obs_type={self.obs_type!r}; use one of {list(OBS_TYPES)}")
+        check_task(self.task, "env.task")
+        check_observation(self.obs_type, self.failure.condition)
         if self.episode_length <= 0:
-            raise ValueError(f"env.episode_length={self.episode_length}; give a positive number of steps")
+            raise ConfigError(f"env.episode_length={self.episode_length}; give a positive number of steps")
         if self.observation_height <= 0 or self.observation_width <= 0:
-            raise ValueError("env.observation_height and env.observation_width must be positive")
-        if self.failure.condition == "perception_offset" and self.obs_type != "state":
-            raise ValueError(
-                "env.failure.condition=perception_offset needs --env.obs_type=state (it displaces the object "
-                "in observation.environment_state; the vision tier has no equivalent, see docs/env.md)"
-            )
+            raise ConfigError("env.observation_height and env.observation_width must be positive")
         if self.obs_type == "state":
-            self.features["environment_state"] = PolicyFeature(
-                type=FeatureType.ENV, shape=(ENV_STATE_DIM[self.task],)
-            )
+            self.features["environment_state"] = PolicyFeature(type=FeatureType.ENV, shape=(ENV_STATE_DIM[self.task],))
         else:
             self.features["pixels/top"] = PolicyFeature(
                 type=FeatureType.VISUAL, shape=(self.observation_height, self.observation_width, 3)
             )
         # Declared so --eval.recording keeps them; policies never normalize them (docs/CONVENTIONS.md).
-        self.features["feedback.token"] = PolicyFeature(type=FeatureType.STATE, shape=(1,))
-        self.features["feedback.vector"] = PolicyFeature(type=FeatureType.STATE, shape=(VECTOR_DIM,))
-        self.features["feedback.arm"] = PolicyFeature(type=FeatureType.STATE, shape=(1,))
+        for feature, key in ENV_KEYS.items():
+            shape = (VECTOR_DIM,) if feature == FEEDBACK_VECTOR else (1,)
+            self.features[key] = PolicyFeature(type=FeatureType.STATE, shape=shape)
 
     def create_envs(self, n_envs: int, use_async_envs: bool = False):
         """lerobot's default vector env, with each sub-env frozen once its episode ends.
@@ -107,12 +105,6 @@ class AlohaOrpaEnv(EnvConfig):
         for free, and gymnasium's argument-less autoreset then cannot start (and plan a reference for) a
         random episode nobody evaluates.
         """
-        from functools import partial
-
-        import gymnasium as gym
-        from gymnasium.vector import AutoresetMode
-        from lerobot.envs.utils import freeze_after_episode_end
-
         make_one = freeze_after_episode_end(
             partial(_make_one, self.gym_id, disable_env_checker=self.disable_env_checker, **self.gym_kwargs)
         )

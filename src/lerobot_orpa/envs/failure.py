@@ -16,13 +16,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lerobot_orpa.feedback import DIRECTIONS, TRANSLATIONS, rotation_range
+from lerobot_orpa.core.fault import Fault
+from lerobot_orpa.core.feedback import DIRECTIONS, TRANSLATIONS, rotation_range
+from lerobot_orpa.core.robot import ARMS
+from lerobot_orpa.core.tasks import sample_object_pose
+from lerobot_orpa.errors import ConfigError
 
 CONDITIONS = ("none", "action_offset", "perception_offset", "object_shift")
-FAILURE_ARMS = ("left", "right", "any")
+FAILURE_ARMS = (*ARMS, "any")
 # An object on the table can be shifted sideways or turned about z, not lifted or tilted.
 OBJECT_SHIFT_DIRECTIONS = ("too_left", "too_right", "too_far", "too_close", "too_cw", "too_ccw")
-TRANSFER_CUBE, INSERTION = "AlohaTransferCube-v0", "AlohaInsertion-v0"
 
 
 @dataclass
@@ -48,122 +51,71 @@ class FailureConfig:
 
     def __post_init__(self):
         if self.condition not in CONDITIONS:
-            raise ValueError(f"env.failure.condition={self.condition!r}; use one of {list(CONDITIONS)}")
+            raise ConfigError(f"env.failure.condition={self.condition!r}; use one of {list(CONDITIONS)}")
         if not self.directions:
-            raise ValueError("env.failure.directions is empty; give at least one word, e.g. '[too_left]'")
+            raise ConfigError("env.failure.directions is empty; give at least one word, e.g. '[too_left]'")
         unknown = [d for d in self.directions if d not in DIRECTIONS]
         if unknown:
-            raise ValueError(f"env.failure.directions has unknown words {unknown}; use some of {list(DIRECTIONS)}")
+            raise ConfigError(f"env.failure.directions has unknown words {unknown}; use some of {list(DIRECTIONS)}")
         if self.condition == "object_shift":
             bad = [d for d in self.directions if d not in OBJECT_SHIFT_DIRECTIONS]
             if bad:
-                raise ValueError(
+                raise ConfigError(
                     f"env.failure.directions {bad} cannot shift an object lying on the table; with "
                     f"condition=object_shift use some of {list(OBJECT_SHIFT_DIRECTIONS)}"
                 )
         if not 0 <= self.magnitude_min <= self.magnitude_max:
-            raise ValueError(
+            raise ConfigError(
                 f"env.failure.magnitude_min={self.magnitude_min}, magnitude_max={self.magnitude_max}; "
                 "need 0 <= magnitude_min <= magnitude_max"
             )
         rot_min, rot_max = self.rotation_range
         if not 0 <= rot_min <= rot_max:
-            raise ValueError(
+            raise ConfigError(
                 f"env.failure.rotation_magnitude_min={rot_min}, rotation_magnitude_max={rot_max}; "
                 "need 0 <= rotation_magnitude_min <= rotation_magnitude_max"
             )
         if self.arm not in FAILURE_ARMS:
-            raise ValueError(f"env.failure.arm={self.arm!r}; use one of {list(FAILURE_ARMS)}")
-
+            raise ConfigError(f"env.failure.arm={self.arm!r}; use one of {list(FAILURE_ARMS)}")
 
     @property
     def rotation_range(self) -> tuple[float, float]:
-        return rotation_range(self.magnitude_min, self.magnitude_max, self.rotation_magnitude_min,
-                              self.rotation_magnitude_max)
+        return rotation_range(
+            self.magnitude_min, self.magnitude_max, self.rotation_magnitude_min, self.rotation_magnitude_max
+        )
 
 
 @dataclass
 class FailureEpisode:
-    """The drawn parameters of one episode; `object_pose` is where the objects really start."""
+    """The drawn parameters of one episode; `object_pose` is where the objects really start.
+
+    The fault is drawn under every condition (so each draw is the same whatever the condition); under `none` it
+    changes nothing.
+    """
 
     condition: str
-    direction: str
-    magnitude: float
-    arm: str
+    fault: Fault
     object_pose: np.ndarray
     seed: int
 
     @property
     def offset(self) -> np.ndarray:
         """The condition's 6-d vector (dx, dy, dz, droll, dpitch, dyaw); zeros under `none`."""
-        if self.condition == "none":
-            return np.zeros(6)
-        return DIRECTIONS[self.direction].astype(np.float64) * self.magnitude
-
-
-def object_slice(task: str, arm: str) -> slice:
-    """The arm's object in environment_state: the cube (both arms grasp it), or peg (right) / socket (left)."""
-    if task == INSERTION:
-        return slice(0, 7) if arm == "right" else slice(7, 14)
-    return slice(0, 7)
-
-
-def _object_range(task: str, arm: str) -> np.ndarray:
-    """(3, 2) low/high of the demos' sampling range for that arm's object (gym-aloha's ranges)."""
-    from lerobot_orpa.sim.tasks import _RANGES
-
-    name = "cube" if task == TRANSFER_CUBE else ("peg" if arm == "right" else "socket")
-    return np.asarray(_RANGES[name], dtype=np.float64)
-
-
-def rotate_quat(quat_wxyz: np.ndarray, drpy: np.ndarray) -> np.ndarray:
-    """quat turned by world-frame roll/pitch/yaw (the feedback vectors' convention)."""
-    import mink
-
-    from lerobot_orpa.kinematics import rotation_from_rpy
-
-    return (rotation_from_rpy(*drpy) @ mink.SO3(np.asarray(quat_wxyz, dtype=np.float64))).wxyz
-
-
-def displace_object(env_state: np.ndarray, task: str, arm: str, offset: np.ndarray) -> np.ndarray:
-    """environment_state with the arm's object moved by offset (translation, then rotation in place)."""
-    out = np.array(env_state, dtype=np.float64)
-    s = object_slice(task, arm)
-    obj = out[s]
-    obj[:3] += offset[:3]
-    if np.any(offset[3:]):
-        obj[3:7] = rotate_quat(obj[3:7], offset[3:])
-    out[s] = obj
-    return out
-
-
-def shift_beyond_range(pose: np.ndarray, task: str, arm: str, direction: str, magnitude: float) -> np.ndarray:
-    """The pose with the arm's object placed `magnitude` beyond the range edge the direction points to."""
-    out = np.array(pose, dtype=np.float64)
-    s = object_slice(task, arm)
-    vec = DIRECTIONS[direction]
-    if direction in TRANSLATIONS:
-        axis = int(np.flatnonzero(vec[:3])[0])
-        low, high = _object_range(task, arm)[axis]
-        out[s.start + axis] = (high + magnitude) if vec[axis] > 0 else (low - magnitude)
-    else:  # the demos' objects are never turned: any yaw is outside their range
-        out[s.start + 3 : s.stop] = rotate_quat(out[s.start + 3 : s.stop], vec[3:] * magnitude)
-    return out
+        return np.zeros(6) if self.condition == "none" else self.fault.offset
 
 
 def draw_episode(config: FailureConfig, task: str, seed: int) -> FailureEpisode:
     """The episode for a reset seed: same (config, task, seed) -> same episode."""
-    from lerobot_orpa.sim import sample_object_pose
-
     pose = sample_object_pose(task, np.random.default_rng(seed))
     rng = np.random.default_rng([config.seed, seed])
     direction = config.directions[int(rng.integers(len(config.directions)))]
     low, high = (config.magnitude_min, config.magnitude_max) if direction in TRANSLATIONS else config.rotation_range
     magnitude = float(rng.uniform(low, high))
-    arm = ("left", "right")[int(rng.integers(2))] if config.arm == "any" else config.arm
+    arm = ARMS[int(rng.integers(2))] if config.arm == "any" else config.arm
+    fault = Fault(direction, magnitude, arm)
     if config.condition == "object_shift":
-        pose = shift_beyond_range(pose, task, arm, direction, magnitude)
-    return FailureEpisode(config.condition, direction, magnitude, arm, pose, seed)
+        pose = fault.beyond_range(pose, task)
+    return FailureEpisode(config.condition, fault, pose, seed)
 
 
 class ActionOffset:
@@ -176,7 +128,7 @@ class ActionOffset:
     """
 
     def __init__(self, kinematics, arm: str, offset: np.ndarray):
-        from lerobot_orpa.kinematics.shift import StreamShift
+        from lerobot_orpa.kinematics.shift import StreamShift  # mink: the env config importing this stays light
 
         self._shift = StreamShift(kinematics, arm, offset)
 

@@ -39,7 +39,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lerobot_orpa.feedback import ARM_ID, DIRECTIONS, NO_FEEDBACK, Feedback, token_for_error
+from lerobot_orpa.core.feedback import ARM_ID, DIRECTIONS, NO_FEEDBACK, Feedback, token_for_error
+from lerobot_orpa.core.robot import GRIPPER
+from lerobot_orpa.errors import ConfigError
 
 OPERATOR_MODES = ("discrete", "continuous")
 _WORDS = list(DIRECTIONS)
@@ -64,28 +66,30 @@ class OperatorConfig:
 
     def __post_init__(self):
         if self.mode not in OPERATOR_MODES:
-            raise ValueError(f"env.operator.mode={self.mode!r}; use one of {list(OPERATOR_MODES)}")
+            raise ConfigError(f"env.operator.mode={self.mode!r}; use one of {list(OPERATOR_MODES)}")
         if self.vector not in VECTORS:
-            raise ValueError(f"env.operator.vector={self.vector!r}; use one of {list(VECTORS)}")
+            raise ConfigError(f"env.operator.vector={self.vector!r}; use one of {list(VECTORS)}")
         for name in ("tolerance", "rotation_tolerance"):
             if getattr(self, name) <= 0:
-                raise ValueError(f"env.operator.{name}={getattr(self, name)}; give a positive value")
+                raise ConfigError(f"env.operator.{name}={getattr(self, name)}; give a positive value")
         for name in ("lead_steps", "sight_steps", "delay_steps", "noise_std", "rotation_noise_std", "repeat_every"):
             if getattr(self, name) < 0:
-                raise ValueError(f"env.operator.{name}={getattr(self, name)}; give a value >= 0")
+                raise ConfigError(f"env.operator.{name}={getattr(self, name)}; give a value >= 0")
 
 
 def pose_error(pos, quat, ref_pos, ref_quat) -> np.ndarray:
     """(dx, dy, dz, droll, dpitch, dyaw): translation and world-frame rotation vector from ref to actual."""
-    import mink
+    import mink  # the env config importing this module stays light
 
-    rot = (mink.SO3(np.asarray(quat, dtype=np.float64)) @ mink.SO3(np.asarray(ref_quat, dtype=np.float64)).inverse()).log()
+    rot = (
+        mink.SO3(np.asarray(quat, dtype=np.float64)) @ mink.SO3(np.asarray(ref_quat, dtype=np.float64)).inverse()
+    ).log()
     return np.concatenate([np.asarray(pos) - np.asarray(ref_pos), rot])
 
 
 def grasp_step(reference_actions: np.ndarray, arm: str) -> int:
     """Index of the first reference action that closes the arm's gripper (its command starts falling)."""
-    g = reference_actions[:, 6 if arm == "left" else 13]
+    g = reference_actions[:, GRIPPER[arm]]
     closing = np.flatnonzero(np.diff(g) < -1e-6)
     return int(closing[0] + 1) if len(closing) else len(g)
 
@@ -122,8 +126,10 @@ class SimulatedOperator:
         """(word, error): from the watched steps, their mean error; with sight_steps 0, the moment's."""
         c = self.config
         noise = np.concatenate(
-            [self._rng.normal(0, c.noise_std, 3) if c.noise_std else np.zeros(3),
-             self._rng.normal(0, c.rotation_noise_std, 3) if c.rotation_noise_std else np.zeros(3)]
+            [
+                self._rng.normal(0, c.noise_std, 3) if c.noise_std else np.zeros(3),
+                self._rng.normal(0, c.rotation_noise_std, 3) if c.rotation_noise_std else np.zeros(3),
+            ]
         )
         seen = np.stack(self._watched) if self._watched else self.error(t, pos, quat)[None]
         seen = seen + noise

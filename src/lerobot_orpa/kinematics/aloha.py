@@ -15,13 +15,13 @@ import mujoco
 import numpy as np
 from gym_aloha.constants import ASSETS_DIR
 
+from lerobot_orpa.core import rotation
+from lerobot_orpa.core.robot import GRIP_POINT
 from lerobot_orpa.kinematics.batch import ArmChain
 from lerobot_orpa.kinematics.errors import KinematicsError
 from lerobot_orpa.kinematics.layout import ARM_JOINTS, ARMS, check_arm, check_vector
+from lerobot_orpa.kinematics.shift import StreamShift
 
-# Grip point in each gripper_link frame (orientation: gripper_link's): on the gripper axis between the
-# finger pads, the same point as lerobot_orpa.sim's gripper_pose (tests/test_kinematics.py checks they agree).
-GRIP_POINT = (0.13, 0.0, 0.0)
 MAX_STEP = 0.2  # rad per solver iteration
 FULL_ORIENTATION, SOFT_ORIENTATION = 0.5, 0.05  # orientation weights relative to position (1 per m)
 SOFT_ROT_TOLERANCE = 0.05  # rad
@@ -43,11 +43,6 @@ def _arm_model() -> mujoco.MjModel:
     return spec.compile()
 
 
-def rotation_from_rpy(droll: float, dpitch: float, dyaw: float) -> mink.SO3:
-    """World-frame rotation Rz(dyaw) Ry(dpitch) Rx(droll), the convention of feedback vectors."""
-    return mink.SO3.from_rpy_radians(droll, dpitch, dyaw)
-
-
 class AlohaKinematics:
     """FK/IK of the grip points in gym-aloha's world frame, on 14-d gym-aloha vectors."""
 
@@ -60,8 +55,9 @@ class AlohaKinematics:
         # (arm, orientation weight) -> task: 0 solves the position only; SOFT_ORIENTATION is the fallback
         # when the exact pose is out of the joint limits.
         self._tasks = {
-            (arm, w): mink.FrameTask(f"{arm}_grip", "site", position_cost=1.0, orientation_cost=w,
-                                     lm_damping=LM_DAMPING)
+            (arm, w): mink.FrameTask(
+                f"{arm}_grip", "site", position_cost=1.0, orientation_cost=w, lm_damping=LM_DAMPING
+            )
             for arm in ARMS
             for w in (FULL_ORIENTATION, SOFT_ORIENTATION, 0.0)
         }
@@ -167,8 +163,9 @@ class AlohaKinematics:
             linear = -(weighted_error @ weighted_jacobian)
             hessian.flat[:: nv + 1] += DAMPING + mu
             bounds = np.concatenate([LIMIT_GAIN * (self.upper - data.qpos), LIMIT_GAIN * (data.qpos - self.lower)])
-            v, _, exitflag, _ = daqp.solve(hessian, linear, self._qp_g, bounds, self._qp_lower, self._qp_sense,
-                                           primal_start=None)
+            v, _, exitflag, _ = daqp.solve(
+                hessian, linear, self._qp_g, bounds, self._qp_lower, self._qp_sense, primal_start=None
+            )
             if exitflag <= 0:
                 raise mink.NoSolutionFound("daqp")
             # Cap the Gauss-Newton step: far targets otherwise make it jump across the workspace and stall at a
@@ -191,7 +188,7 @@ class AlohaKinematics:
         """
         offset = self._offset(offset6)
         pos, quat = self.fk(qpos14, arm)
-        rot = rotation_from_rpy(*offset[3:]) @ mink.SO3(quat)
+        rot = mink.SO3(rotation.rotate(quat, offset[3:]))
         return self.ik(qpos14, arm, pos + offset[:3], rot.wxyz, initial=initial)
 
     def shift_joints(self, qpos14, arm: str, offset6) -> np.ndarray:
@@ -199,8 +196,8 @@ class AlohaKinematics:
 
         A pure translation leaves the orientation free: holding it exactly near the wrist singularity takes
         forearm roll and wrist rotate turning against each other (0.63 / 0.71 rad for a 2.6 cm sideways shift
-        of the right arm at step 50 of a cube-transfer demo, 51 / 60 demo stds), a joint state no demo shows. Offsets with a
-        rotation are solved in full (offset_joints).
+        of the right arm at step 50 of a cube-transfer demo, 51 / 60 demo stds), a joint state no demo shows.
+        Offsets with a rotation are solved in full (offset_joints).
         """
         offset = self._offset(offset6)
         if np.any(offset[3:]):
@@ -242,8 +239,9 @@ class AlohaKinematics:
             go = ~done & ~stalled
             last[active[go]] = err[go]
             active, step = active[go], step[go]
-            bounded = ((step > LIMIT_GAIN * (upper - q[active, joints])).any(axis=1)
-                       | (-step > LIMIT_GAIN * (q[active, joints] - lower)).any(axis=1))
+            bounded = (step > LIMIT_GAIN * (upper - q[active, joints])).any(axis=1) | (
+                -step > LIMIT_GAIN * (q[active, joints] - lower)
+            ).any(axis=1)
             active, step = active[~bounded], step[~bounded]
             scale = np.minimum(1.0, MAX_STEP / np.maximum(np.abs(step).max(axis=1), 1e-12))
             q[active, joints] += step * scale[:, None]
@@ -278,8 +276,6 @@ class AlohaKinematics:
         MuJoCo executes, where a contact can turn a 1e-12 difference into centimetres (a cube that slips
         or not at the hand-over), so that the states are those of any other caller of shift_joints.
         """
-        from lerobot_orpa.kinematics.shift import StreamShift
-
         actions = np.asarray(actions, dtype=np.float64)
         if actions.ndim != 2 or actions.shape[1] != 14:
             raise KinematicsError(f"actions have shape {actions.shape}; give (T, 14) gym-aloha actions")
@@ -288,7 +284,7 @@ class AlohaKinematics:
         frames = range(max(start, 0), len(actions))
         solved = ok = None
         if len(frames) and not frame_by_frame and not np.any(self._offset(offset6)[3:]):
-            solved, ok = self.shift_many(actions[frames.start:], arm, offset6)
+            solved, ok = self.shift_many(actions[frames.start :], arm, offset6)
         for i, t in enumerate(frames):
             out[t] = actions[t] + shift.delta(actions[t], solved[i] if ok is not None and ok[i] else None)
             if shift.first_error is not None:

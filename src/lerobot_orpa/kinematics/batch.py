@@ -13,6 +13,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from lerobot_orpa.kinematics.errors import KinematicsError
+
 EPS = 1e-10  # mink's lie ops: below it the small-angle branches
 
 
@@ -50,20 +52,28 @@ def _mat_to_quat(r: np.ndarray) -> np.ndarray:
         a = r[m]
         if i == 0:
             s = np.sqrt(tr[m] + 1.0) * 2.0
-            q[m] = np.stack([0.25 * s, (a[:, 2, 1] - a[:, 1, 2]) / s, (a[:, 0, 2] - a[:, 2, 0]) / s,
-                             (a[:, 1, 0] - a[:, 0, 1]) / s], axis=1)
+            q[m] = np.stack(
+                [0.25 * s, (a[:, 2, 1] - a[:, 1, 2]) / s, (a[:, 0, 2] - a[:, 2, 0]) / s, (a[:, 1, 0] - a[:, 0, 1]) / s],
+                axis=1,
+            )
         elif i == 1:
             s = np.sqrt(1.0 + a[:, 0, 0] - a[:, 1, 1] - a[:, 2, 2]) * 2.0
-            q[m] = np.stack([(a[:, 2, 1] - a[:, 1, 2]) / s, 0.25 * s, (a[:, 0, 1] + a[:, 1, 0]) / s,
-                             (a[:, 0, 2] + a[:, 2, 0]) / s], axis=1)
+            q[m] = np.stack(
+                [(a[:, 2, 1] - a[:, 1, 2]) / s, 0.25 * s, (a[:, 0, 1] + a[:, 1, 0]) / s, (a[:, 0, 2] + a[:, 2, 0]) / s],
+                axis=1,
+            )
         elif i == 2:
             s = np.sqrt(1.0 + a[:, 1, 1] - a[:, 0, 0] - a[:, 2, 2]) * 2.0
-            q[m] = np.stack([(a[:, 0, 2] - a[:, 2, 0]) / s, (a[:, 0, 1] + a[:, 1, 0]) / s, 0.25 * s,
-                             (a[:, 1, 2] + a[:, 2, 1]) / s], axis=1)
+            q[m] = np.stack(
+                [(a[:, 0, 2] - a[:, 2, 0]) / s, (a[:, 0, 1] + a[:, 1, 0]) / s, 0.25 * s, (a[:, 1, 2] + a[:, 2, 1]) / s],
+                axis=1,
+            )
         else:
             s = np.sqrt(1.0 + a[:, 2, 2] - a[:, 0, 0] - a[:, 1, 1]) * 2.0
-            q[m] = np.stack([(a[:, 1, 0] - a[:, 0, 1]) / s, (a[:, 0, 2] + a[:, 2, 0]) / s,
-                             (a[:, 1, 2] + a[:, 2, 1]) / s, 0.25 * s], axis=1)
+            q[m] = np.stack(
+                [(a[:, 1, 0] - a[:, 0, 1]) / s, (a[:, 0, 2] + a[:, 2, 0]) / s, (a[:, 1, 2] + a[:, 2, 1]) / s, 0.25 * s],
+                axis=1,
+            )
     return q / np.linalg.norm(q, axis=1, keepdims=True)
 
 
@@ -121,8 +131,7 @@ def _se3_q(v: np.ndarray, w: np.ndarray) -> np.ndarray:
     wvw = wv @ wm
     vww = vw @ wm
     b, c, d = b[:, None, None], c[:, None, None], d[:, None, None]
-    return (0.5 * vm + b * (wv + vw + wvw) - c * (vww - np.swapaxes(vww, 1, 2) - 3.0 * wvw)
-            + d * (wvw @ wm + wm @ wvw))
+    return 0.5 * vm + b * (wv + vw + wvw) - c * (vww - np.swapaxes(vww, 1, 2) - 3.0 * wvw) + d * (wvw @ wm + wm @ wvw)
 
 
 class ArmChain:
@@ -137,15 +146,21 @@ class ArmChain:
         self.links = []  # (pos, rot or None, (axis K, K @ K, qpos index, qpos0) or None), world -> site
         for body in reversed(bodies):
             joints = range(model.body_jntadr[body], model.body_jntadr[body] + model.body_jntnum[body])
-            if len(joints) > 1 or any(model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE or np.any(model.jnt_pos[j])
-                                      for j in joints):
-                raise ValueError(f"body {model.body(body).name}: ArmChain takes one hinge at the body's origin")
+            if len(joints) > 1 or any(
+                model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE or np.any(model.jnt_pos[j]) for j in joints
+            ):
+                raise KinematicsError(f"body {model.body(body).name}: ArmChain takes one hinge at the body's origin")
             joint = None
             if len(joints):
                 j = joints[0]
                 k = _skew(model.jnt_axis[j][None])[0]
-                joint = (model.jnt_axis[j].copy(), k, k @ k, int(model.jnt_qposadr[j]),
-                         float(model.qpos0[model.jnt_qposadr[j]]))
+                joint = (
+                    model.jnt_axis[j].copy(),
+                    k,
+                    k @ k,
+                    int(model.jnt_qposadr[j]),
+                    float(model.qpos0[model.jnt_qposadr[j]]),
+                )
             rot = _quat_to_mat(model.body_quat[body])
             self.links.append((model.body_pos[body].copy(), None if np.array_equal(rot, np.eye(3)) else rot, joint))
         self.qpos_index = [joint[3] for _, _, joint in self.links if joint is not None]
@@ -167,8 +182,11 @@ class ArmChain:
                 anchors.append(pos)
                 angle = qpos[:, index] - zero
                 # R @ exp(angle K), Rodrigues: R + sin R K + (1 - cos) R K K
-                rot = (rot + np.sin(angle)[:, None, None] * _times(rot, k)
-                       + (1.0 - np.cos(angle))[:, None, None] * _times(rot, kk))
+                rot = (
+                    rot
+                    + np.sin(angle)[:, None, None] * _times(rot, k)
+                    + (1.0 - np.cos(angle))[:, None, None] * _times(rot, kk)
+                )
         return pos + _times(rot, self.site_pos), _times(rot, self.site_rot), np.stack(axes, 1), np.stack(anchors, 1)
 
     def position_step(self, qpos: np.ndarray, target: np.ndarray, damping: float, lm_damping: float):
@@ -192,8 +210,10 @@ class ArmChain:
         lji = _so3_ljacinv(neg_w)
         jlog_vw = -lji @ _se3_q(neg_v, neg_w) @ lji
         rotating = np.einsum("ni,ni->n", neg_w, neg_w) >= EPS
-        jac = -(np.where(rotating[:, None, None], lji, np.eye(3)) @ jv
-                + np.where(rotating[:, None, None], jlog_vw, 0.0) @ jw)
+        jac = -(
+            np.where(rotating[:, None, None], lji, np.eye(3)) @ jv
+            + np.where(rotating[:, None, None], jlog_vw, 0.0) @ jw
+        )
         weighted_error = -error
         mu = lm_damping * np.einsum("ni,ni->n", weighted_error, weighted_error)
         h = np.swapaxes(jac, 1, 2) @ jac + (damping + mu)[:, None, None] * np.eye(jac.shape[2])

@@ -10,14 +10,8 @@ from __future__ import annotations
 import numpy as np
 from gym_aloha.constants import normalize_puppet_gripper_position, unnormalize_puppet_gripper_position
 
+from lerobot_orpa.core.robot import ARM_JOINTS, ARMS, GRIPPER, JOINT_DIM
 from lerobot_orpa.kinematics.errors import KinematicsError
-
-ARMS = ("left", "right")
-VECTOR_DIM = 14
-# Indices into the 14-d vector.
-ARM_JOINTS = {"left": slice(0, 6), "right": slice(7, 13)}
-GRIPPER = {"left": 6, "right": 13}
-JOINT_NAMES = ("waist", "shoulder", "elbow", "forearm_roll", "wrist_angle", "wrist_rotate")
 
 
 def check_arm(arm: str) -> str:
@@ -28,9 +22,9 @@ def check_arm(arm: str) -> str:
 
 def check_vector(vec, name: str = "qpos14") -> np.ndarray:
     vec = np.asarray(vec, dtype=np.float64)
-    if vec.shape != (VECTOR_DIM,):
+    if vec.shape != (JOINT_DIM,):
         raise KinematicsError(
-            f"{name} has shape {vec.shape}; give the {VECTOR_DIM}-d gym-aloha vector "
+            f"{name} has shape {vec.shape}; give the {JOINT_DIM}-d gym-aloha vector "
             "(6 joints + normalized gripper per arm, left then right)"
         )
     if not np.isfinite(vec).all():

@@ -82,7 +82,10 @@ class StreamShift:
         solved: a translation's shift_joints(action) when the caller has it already
         (AlohaKinematics.shift_many solves many frames together); used only where this stream solves."""
         action = np.asarray(action, dtype=np.float64)
-        if self._solved_for is None or np.abs(action[self._joints] - self._solved_for[self._joints]).max() >= self._resolve:
+        if (
+            self._solved_for is None
+            or np.abs(action[self._joints] - self._solved_for[self._joints]).max() >= self._resolve
+        ):
             try:
                 if solved is None and self._turns and self._solved_for is not None:
                     solved = self.kinematics.offset_joints(action, self.arm, self.offset, initial=action + self._target)

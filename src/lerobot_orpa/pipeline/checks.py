@@ -1,9 +1,12 @@
-"""What counts as a finished stage output: the same tests the next stage relies on, cheap enough to run on every start."""
+"""What counts as a finished stage output: the same tests the next stage relies on, cheap enough to run on every
+start."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
+
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 CHECKPOINT_FILES = ("config.json", "model.safetensors")
 
@@ -12,8 +15,6 @@ def dataset_problem(root: Path, repo_id: str) -> str | None:
     """None when root is a LeRobotDataset that loads (meta/info.json present), else why not."""
     if not (root / "meta" / "info.json").is_file():
         return f"{root} has no meta/info.json"
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
     try:
         dataset = LeRobotDataset(repo_id, root=root, video_backend="pyav")  # no decoding; skips torchcodec's probe
     except Exception as e:  # noqa: BLE001  (a truncated or foreign folder: any error means "not complete")

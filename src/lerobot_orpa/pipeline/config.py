@@ -9,21 +9,35 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from lerobot_orpa.sim.tasks import INSERTION, TASKS, TRANSFER_CUBE
+from lerobot_orpa.core.tasks import INSERTION, TRANSFER_CUBE, check_task
+from lerobot_orpa.envs.failure import CONDITIONS
+from lerobot_orpa.errors import ConfigError
 
 TIERS = ("state", "vision")
+FEEDBACK_MODES = ("discrete", "continuous")  # one ORPA / act_ik stage each
 SHORT_NAME = {TRANSFER_CUBE: "transfer", INSERTION: "insertion"}
 REPO_ROOT = Path(__file__).resolve().parents[3]  # the checkout holding configs/ (editable install)
 
 # lerobot-train flags of the quick preset: an ACT / ORPA small enough to train in seconds on a CPU.
 TINY_ACT = [
-    "--policy.dim_model=32", "--policy.dim_feedforward=64", "--policy.n_heads=2", "--policy.n_encoder_layers=1",
-    "--policy.n_decoder_layers=1", "--policy.n_vae_encoder_layers=1", "--policy.latent_dim=8",
-    "--batch_size=4", "--num_workers=0", "--log_freq=10",
+    "--policy.dim_model=32",
+    "--policy.dim_feedforward=64",
+    "--policy.n_heads=2",
+    "--policy.n_encoder_layers=1",
+    "--policy.n_decoder_layers=1",
+    "--policy.n_vae_encoder_layers=1",
+    "--policy.latent_dim=8",
+    "--batch_size=4",
+    "--num_workers=0",
+    "--log_freq=10",
 ]
 TINY_ORPA = [
-    "--policy.updater_dim=32", "--policy.n_heads=2", "--policy.updater_feedforward_dim=64",
-    "--batch_size=4", "--num_workers=0", "--log_freq=10",
+    "--policy.updater_dim=32",
+    "--policy.n_heads=2",
+    "--policy.updater_feedforward_dim=64",
+    "--batch_size=4",
+    "--num_workers=0",
+    "--log_freq=10",
 ]
 
 
@@ -62,11 +76,24 @@ PRESETS: dict[tuple[str, bool], Sizes] = {
 # A discrete ORPA reads no size, and the flag changes nothing in it.
 TASK_SIZES: dict[tuple[str, str, bool], dict] = {
     (INSERTION, "state", False): {
-        "demos": 200, "act_steps": 4000,
+        "demos": 200,
+        "act_steps": 4000,
         "act_args": ("--policy.n_action_steps=1", "--policy.temporal_ensemble_coeff=-0.03"),
         "orpa_args": ("--policy.feedback_size_noise=[0.007,0.0]",),
     },
 }
+
+
+def _check_size(flag: str, value: int | None) -> None:
+    """A size given is at least 1; an unset one (None) is the preset's, resolved later (resolve)."""
+    if value is not None and value < 1:
+        raise ConfigError(f"--{flag}={value} must be >= 1 (or leave it unset for the preset's value)")
+
+
+def _check_modes(flag: str, modes: list[str]) -> None:
+    bad = [m for m in modes if m not in FEEDBACK_MODES]
+    if bad:
+        raise ConfigError(f"--{flag} has {bad}; use discrete and/or continuous")
 
 
 @dataclass
@@ -78,6 +105,9 @@ class DemosConfig:
     num_workers: int = 2
     args: list[str] = field(default_factory=list)  # more lerobot-orpa-sim-record flags
 
+    def __post_init__(self):
+        _check_size("demos.num_episodes", self.num_episodes)
+
 
 @dataclass
 class ActConfig:
@@ -86,6 +116,9 @@ class ActConfig:
     steps: int | None = None
     args: list[str] = field(default_factory=list)  # more lerobot-train flags, e.g. '[--policy.dim_model=128]'
 
+    def __post_init__(self):
+        _check_size("act.steps", self.steps)
+
 
 @dataclass
 class CorrectiveConfig:
@@ -93,7 +126,8 @@ class CorrectiveConfig:
 
     root: str | None = None  # a corrective dataset of your own (skips perturb); default <output_dir>/corrective
     repo_id: str | None = None  # default local/orpa_<task>_corrective
-    config_path: str | None = None  # default configs/perturb/<task>_<tier>.yaml, else configs/perturb/transfer_state.yaml
+    # default configs/perturb/<task>_<tier>.yaml, else configs/perturb/transfer_state.yaml
+    config_path: str | None = None
     episodes_per_demo: int | None = None
     mode: str | None = None
     directions: list[str] | None = None
@@ -105,6 +139,9 @@ class CorrectiveConfig:
     num_workers: int | None = None
     args: list[str] = field(default_factory=list)  # more lerobot-orpa-perturb flags
 
+    def __post_init__(self):
+        _check_size("corrective.episodes_per_demo", self.episodes_per_demo)
+
 
 # lerobot-train flags of the T+R ORPA only. Undoing a turn takes up to 3.14 rad on the wrist joints, so: limits
 # per joint from the data (waist, shoulder, elbow, forearm roll, wrist angle, wrist rotate, gripper; each
@@ -112,7 +149,9 @@ class CorrectiveConfig:
 # counts as much as a turn. Cube transfer: 51% under the T+R fault, 38% with act_orpa's defaults (docs/results.md).
 ROTATION_ORPA = (
     "--policy.residual_clamp=[0.6,0.3,0.3,3.2,2.5,3.2,0.3,0.6,0.3,0.3,3.2,2.5,3.2,0.3]",
-    "--policy.residual_units=joint", "--policy.loss=l1", "--policy.loss_weighting=relative",
+    "--policy.residual_units=joint",
+    "--policy.loss=l1",
+    "--policy.loss_weighting=relative",
 )
 
 
@@ -127,6 +166,10 @@ class OrpaConfig:
     steps: int | None = None
     args: list[str] = field(default_factory=list)  # more lerobot-train flags
 
+    def __post_init__(self):
+        _check_modes("orpa.feedback_modes", self.feedback_modes)
+        _check_size("orpa.steps", self.steps)
+
 
 @dataclass
 class ActIkConfig:
@@ -135,6 +178,9 @@ class ActIkConfig:
     offset_size: float = 0.025
     rotation_size: float = 0.1
     joint_offset: str = "fixed"  # the paper's baseline; `tracking` re-solves it as the arm moves (docs/env.md)
+
+    def __post_init__(self):
+        _check_modes("act_ik.feedback_modes", self.feedback_modes)
 
 
 @dataclass
@@ -145,6 +191,13 @@ class BenchmarkConfig:
     seed: int = 100_000  # eval seeds, disjoint from the demos' (0 upward)
     device: str | None = None  # default cpu on the state tier, cuda when available on the vision tier
     args: list[str] = field(default_factory=list)  # more lerobot-orpa-benchmark flags
+
+    def __post_init__(self):
+        _check_size("benchmark.n_episodes", self.n_episodes)
+        faults = [c for c in CONDITIONS if c != "none"]
+        bad = [c for c in self.conditions if c not in faults]
+        if bad:
+            raise ConfigError(f"--benchmark.conditions has {bad}; use some of {faults} (`none` is always run)")
 
 
 @dataclass
@@ -161,6 +214,13 @@ class PipelineConfig:
     act_ik: ActIkConfig = field(default_factory=ActIkConfig)
     benchmark: BenchmarkConfig = field(default_factory=BenchmarkConfig)
 
+    def __post_init__(self):
+        """The settings alone; the sections check their own while draccus builds them, and the folders given
+        (--demos.root, --act.path, --corrective.root) are checked when the run starts (pipeline.run)."""
+        check_task(self.task)
+        if self.tier not in TIERS:
+            raise ConfigError(f"unknown --tier={self.tier!r}; use one of {list(TIERS)}")
+
     @property
     def sizes(self) -> Sizes:
         return replace(PRESETS[(self.tier, self.quick)], **TASK_SIZES.get((self.task, self.tier, self.quick), {}))
@@ -176,35 +236,14 @@ class PipelineConfig:
         return SHORT_NAME[self.task]
 
 
-def validate(cfg: PipelineConfig) -> None:
-    """Raise ValueError naming the flag, before any stage runs."""
-    if cfg.task not in TASKS:
-        raise ValueError(f"unknown --task={cfg.task!r}; use one of {list(TASKS)}")
-    if cfg.tier not in TIERS:
-        raise ValueError(f"unknown --tier={cfg.tier!r}; use one of {list(TIERS)}")
-    for name, modes in (("orpa", cfg.orpa.feedback_modes), ("act_ik", cfg.act_ik.feedback_modes)):
-        bad = [m for m in modes if m not in ("discrete", "continuous")]
-        if bad:
-            raise ValueError(f"--{name}.feedback_modes has {bad}; use discrete and/or continuous")
-    for name in ("demos.num_episodes", "act.steps", "corrective.episodes_per_demo", "orpa.steps",
-                 "benchmark.n_episodes"):
-        section, key = name.split(".")
-        value = getattr(getattr(cfg, section), key)
-        if value is not None and value < 1:
-            raise ValueError(f"--{name}={value} must be >= 1 (or leave it unset for the preset's value)")
-    for section in (cfg.demos, cfg.act, cfg.corrective):
-        given = getattr(section, "root", None) or getattr(section, "path", None)
-        if given and not Path(given).exists():
-            flag = "act.path" if section is cfg.act else f"{'demos' if section is cfg.demos else 'corrective'}.root"
-            raise ValueError(f"--{flag}={given} does not exist; give an existing folder or leave it unset")
-
-
 def resolve(cfg: PipelineConfig) -> PipelineConfig:
     """A copy with every None size filled from the preset (the values the stages run with)."""
     s = cfg.sizes
     fill = {
-        "demos": {"num_episodes": s.demos}, "act": {"steps": s.act_steps},
-        "corrective": {"episodes_per_demo": s.corrective_per_demo}, "orpa": {"steps": s.orpa_steps},
+        "demos": {"num_episodes": s.demos},
+        "act": {"steps": s.act_steps},
+        "corrective": {"episodes_per_demo": s.corrective_per_demo},
+        "orpa": {"steps": s.orpa_steps},
         "benchmark": {"n_episodes": s.benchmark_episodes},
     }
     out = replace(cfg)
@@ -220,9 +259,8 @@ def config_file(path: str | None, default: str) -> str:
     if not p.is_absolute() and not p.exists() and (REPO_ROOT / p).exists():
         p = REPO_ROOT / p
     if not p.exists():
-        raise ValueError(
+        raise ConfigError(
             f"config file {p} not found; pass an existing yaml (--act.config_path / --orpa.config_path / "
             "--corrective.config_path)"
         )
     return str(p)
-

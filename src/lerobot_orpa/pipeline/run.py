@@ -1,4 +1,6 @@
-"""Run the stages in order: skip the complete ones, run the others as subprocesses, log and mark each success."""
+"""Run the stages in order: skip the complete ones, run the others as subprocesses, log and mark each success.
+
+`pipeline` is lerobot-orpa-pipeline: the config resolved, the stages built and run, the benchmark's results shown."""
 
 from __future__ import annotations
 
@@ -12,21 +14,60 @@ import sys
 import time
 from pathlib import Path
 
-from lerobot_orpa.pipeline.config import PipelineConfig
-from lerobot_orpa.pipeline.stages import Stage
+from lerobot_orpa.errors import ConfigError, OrpaError
+from lerobot_orpa.pipeline.config import PipelineConfig, resolve
+from lerobot_orpa.pipeline.stages import Stage, build
 
 MARKERS = ".pipeline"  # <output_dir>/.pipeline/<stage>.json: written only after a stage succeeded
 
 
-class StageError(RuntimeError):
+class StageError(OrpaError, RuntimeError):
     """A stage failed or its output cannot be used; the message names the stage, its log and the fix."""
+
+
+def pipeline(cfg: PipelineConfig) -> dict[str, str]:
+    """The whole pipeline for cfg (sizes left unset take the preset's); returns stage name -> "ran" | "skipped"."""
+    _check_given(cfg)
+    cfg = resolve(cfg)
+    print(f"ORPA pipeline: {cfg.task}, {cfg.tier} tier{' (quick)' if cfg.quick else ''} -> {cfg.out}", flush=True)
+    done = run_pipeline(cfg, build(cfg))
+    if "benchmark" in done:
+        report(cfg.out / "benchmark", print_table=done["benchmark"] == "skipped")
+    return done
+
+
+def _check_given(cfg: PipelineConfig) -> None:
+    """The folders given instead of a stage's output exist, before any stage runs (a typo in --act.path must
+    not wait for the demos to be recorded)."""
+    for flag, given in (
+        ("demos.root", cfg.demos.root),
+        ("act.path", cfg.act.path),
+        ("corrective.root", cfg.corrective.root),
+    ):
+        if given and not Path(given).exists():
+            raise ConfigError(f"--{flag}={given} does not exist; give an existing folder or leave it unset")
+
+
+def report(bench: Path, print_table: bool) -> None:
+    """The benchmark's table (when it was not just printed), the results' paths and one video per method."""
+    table = bench / "table.txt"
+    if print_table and table.is_file():
+        print("\n" + table.read_text(), end="")
+    print(f"\nresults: {bench / 'results.json'}")
+    for plot in sorted(bench.glob("*.png")):
+        print(f"plot:    {plot}")
+    # videos/<task>/<condition>/<method>/...: a failure condition's first episode of each method
+    for method in sorted(p for p in bench.glob("videos/*/*/*") if p.parent.name != "none"):
+        video = next(iter(sorted(method.rglob("*.mp4"))), None)
+        if video is not None:
+            print(f"video:   {video}")
 
 
 def run_pipeline(cfg: PipelineConfig, stages: list[Stage]) -> dict[str, str]:
     """Run (or skip) every stage up to cfg.stop_after; returns stage name -> "ran" | "skipped"."""
     names = [s.name for s in stages]
     if cfg.stop_after is not None and cfg.stop_after not in names:
-        raise ValueError(f"--stop_after={cfg.stop_after!r} is no stage; use one of {names}")
+        raise ConfigError(f"--stop_after={cfg.stop_after!r} is no stage; use one of {names}")
     if cfg.stop_after is not None:
         stages = stages[: names.index(cfg.stop_after) + 1]
     out = cfg.out
@@ -83,8 +124,13 @@ def _run(stage: Stage, head: str, out: Path) -> None:
         raise StageError(f"{stage.name} failed (exit {rc}) after {seconds:.0f} s; see {log}")
     if stage.staging is not None:
         stage.staging.rename(stage.final)
-    marker = {"stage": stage.name, "command": command, "seconds": round(seconds, 1), "output": str(stage.output),
-              "finished": time.strftime("%Y-%m-%dT%H:%M:%S")}
+    marker = {
+        "stage": stage.name,
+        "command": command,
+        "seconds": round(seconds, 1),
+        "output": str(stage.output),
+        "finished": time.strftime("%Y-%m-%dT%H:%M:%S"),
+    }
     (out / MARKERS / f"{stage.name}.json").write_text(json.dumps(marker, indent=2))
     print(f"{head}: done in {seconds:.0f} s", flush=True)
 

@@ -1,4 +1,2 @@
-from lerobot_orpa.policies.act_orpa.configuration_act_orpa import ActOrpaConfig  # noqa: F401
-from lerobot_orpa.policies.act_ik.configuration_act_ik import ActIkConfig  # noqa: F401
-# Registers act_orpa's processor step, which lerobot needs by name when it loads a checkpoint's processors.
-from lerobot_orpa.policies.act_orpa import processor_act_orpa  # noqa: F401, E402
+"""The act_orpa and act_ik policies, both a frozen ACT (frozen_base.py) with the same processors
+(frozen_processor.py). Importing this package registers nothing; `lerobot_policy_act_orpa` does."""

@@ -1,24 +1,40 @@
-"""The frozen base ACT: loaded once, offline-safe, never trained, with the statistics it was trained on."""
+"""What act_orpa and act_ik share: a frozen base ACT (loaded once, offline-safe, never trained, with the
+statistics it was trained on), the feedback read from a batch, and the policy class both extend."""
 
 from __future__ import annotations
 
+import abc
 import json
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import draccus
+import numpy as np
 import torch
 from lerobot.configs import PreTrainedConfig
 from lerobot.configs.types import FeatureType, NormalizationMode
 from lerobot.policies.act.configuration_act import ACTConfig
 from lerobot.policies.act.modeling_act import ACTPolicy
+from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.processor import NormalizerProcessorStep, PolicyProcessorPipeline
 from lerobot.utils.constants import ACTION, POLICY_PREPROCESSOR_DEFAULT_NAME
 from safetensors import SafetensorError, safe_open
-from torch import Tensor
+from torch import Tensor, nn
 
-from lerobot_orpa.errors import ConfigError
+from lerobot_orpa.core.feedback import (
+    ARMS,
+    FEEDBACK_ARM,
+    FEEDBACK_TOKEN,
+    FEEDBACK_VECTOR,
+    NONE,
+    VECTOR_DIM,
+    VECTOR_LIMIT,
+    VOCAB,
+    FeedbackError,
+)
+from lerobot_orpa.errors import ConfigError, OrpaError
 
 
 class PolicyConfigError(ConfigError):
@@ -29,12 +45,16 @@ class BasePolicyError(PolicyConfigError):
     """The base checkpoint cannot serve as ORPA's frozen ACT; the message names the field and the fix."""
 
 
-class CheckpointError(ValueError):
+class CheckpointError(OrpaError, ValueError):
     """A checkpoint folder with a missing, truncated or corrupted file; the message names the file and the fix."""
 
 
-class NonFiniteActionError(ValueError):
+class NonFiniteActionError(OrpaError, ValueError):
     """An action holding NaN or inf, which a policy refuses to return; the message names the cause and the fix."""
+
+
+class BatchError(OrpaError, ValueError):
+    """A batch the policy cannot read (a key missing, or of the wrong shape); the message names it and what to give."""
 
 
 def check_checkpoint(path: str | Path, fix: str) -> None:
@@ -60,28 +80,6 @@ def check_checkpoint(path: str | Path, fix: str) -> None:
             raise CheckpointError(f"{file} is truncated or not a safetensors file ({e}); {fix}") from e
 
 
-def check_finite_action(policy, action: Tensor, batch: dict[str, Tensor]) -> Tensor:
-    """`action` itself if all finite; else the policy is reset (its next call plans afresh from its own
-    observation) and an error names where the NaN or inf came from, so none ever reaches a robot."""
-    if torch.isfinite(action).all():
-        return action
-    policy.reset()
-    samples = (~torch.isfinite(action)).reshape(action.shape[0], -1).any(1).nonzero().flatten().tolist()
-    bad = sorted(
-        k for k, v in batch.items() if isinstance(v, Tensor) and v.is_floating_point() and not torch.isfinite(v).all()
-    )
-    if bad:
-        cause = (f"the observation holds NaN or inf in {bad}; fix what sends it (a robot's or env's reading, or "
-                 "normalization stats with NaN or a zero range)")
-    else:
-        cause = ("its observation is finite, so the checkpoint's weights or normalization stats hold NaN or inf, or "
-                 "the observation lies far outside what the base was trained on; re-train or re-save the checkpoint, "
-                 "or check the observation's units")
-    raise NonFiniteActionError(
-        f"{policy.name} computed a non-finite action for sample(s) {samples} and returns none: {cause}"
-    )
-
-
 def act_config_from_dict(data: dict[str, Any]) -> ACTConfig:
     """Rebuild an ACTConfig from its config.json content, never asking torchvision for weights."""
     data = {k: v for k, v in data.items() if k != "type"}
@@ -95,10 +93,14 @@ def act_config_to_dict(config: ACTConfig) -> dict[str, Any]:
         return {"type": "act", **draccus.encode(config)}
 
 
-CHECKPOINT_FIX = ("re-save or re-train the policy, or point --policy.path at a whole checkpoint folder "
-                  "(lerobot-train writes checkpoints/<step>/pretrained_model)")
-BASE_FIX = ("point --policy.base_policy_path at a whole ACT checkpoint folder (e.g. "
-            "outputs/act/checkpoints/last/pretrained_model) or a Hub id, or re-save or re-train the base ACT")
+CHECKPOINT_FIX = (
+    "re-save or re-train the policy, or point --policy.path at a whole checkpoint folder "
+    "(lerobot-train writes checkpoints/<step>/pretrained_model)"
+)
+BASE_FIX = (
+    "point --policy.base_policy_path at a whole ACT checkpoint folder (e.g. "
+    "outputs/act/checkpoints/last/pretrained_model) or a Hub id, or re-save or re-train the base ACT"
+)
 
 
 def check_base(path: str | Path) -> None:
@@ -167,33 +169,20 @@ def load_act(path: str | Path, config_dict: dict[str, Any]) -> ACTPolicy:
     return freeze(ACTPolicy.from_pretrained(path, config=config, strict=True))
 
 
-def action_scale(config: ACTConfig, stats: dict[str, dict[str, torch.Tensor]]) -> torch.Tensor:
-    """Joint units per normalized action unit, so residual limits can be stated in radians."""
+def action_affine(config: ACTConfig, stats: dict[str, dict[str, Tensor]] | None) -> tuple[Tensor, Tensor]:
+    """(offset, scale) with joint action = offset + scale * normalized action, for the base's mapping; scale is
+    then the joint units per normalized unit, so limits can be stated in radians. Without stats (a checkpoint
+    whose tensors hold them) the identity, for the checkpoint to replace."""
+    dim = config.action_feature.shape[0]
+    if stats is None:
+        return torch.zeros(dim), torch.ones(dim)
     mode = config.normalization_mapping.get(FeatureType.ACTION.value, NormalizationMode.IDENTITY)
+    s = {k: torch.as_tensor(v).float() for k, v in stats.get(ACTION, {}).items()}
     if mode is NormalizationMode.MEAN_STD:
-        return stats[ACTION]["std"].float()
+        return s["mean"], s["std"]
     if mode is NormalizationMode.MIN_MAX:
-        return (stats[ACTION]["max"].float() - stats[ACTION]["min"].float()) / 2
-    return torch.ones_like(stats[ACTION]["mean"].float())
-
-
-@dataclass
-class FrozenACT:
-    """A loaded base: the ACT policy (eval, no grad), its config as a dict, and its normalization stats."""
-
-    policy: ACTPolicy
-    config_dict: dict[str, Any]
-    stats: dict[str, dict[str, torch.Tensor]]
-
-    @property
-    def config(self) -> ACTConfig:
-        return self.policy.config
-
-    @classmethod
-    def load(cls, path: str | Path) -> FrozenACT:
-        config_dict = read_act_config(path)
-        return cls(policy=load_act(path, config_dict), config_dict=config_dict, stats=read_base_stats(path))
-
+        return (s["max"] + s["min"]) / 2, (s["max"] - s["min"]) / 2
+    return torch.zeros(dim), torch.ones(dim)
 
 
 @dataclass
@@ -236,3 +225,187 @@ class FrozenACTConfig(PreTrainedConfig):
     @property
     def reward_delta_indices(self) -> None:
         return None
+
+
+@dataclass
+class FeedbackBatch:
+    token: Tensor  # (B,) long
+    vector: Tensor  # (B, 6) float
+    arm: Tensor  # (B,) long
+
+    @property
+    def given(self) -> Tensor:
+        return self.token != NONE
+
+    def same_as(self, other: FeedbackBatch | None) -> bool:
+        return (
+            other is not None
+            and torch.equal(self.token, other.token)
+            and torch.equal(self.vector, other.vector)
+            and torch.equal(self.arm, other.arm)
+        )
+
+
+def _numbers(batch: dict[str, Tensor], key: str, device, what: str) -> Tensor:
+    """The batch's value for key as a tensor of real numbers; a word, a bool or anything else is refused."""
+    value = batch[key]
+    if isinstance(value, (str, bytes)) or (isinstance(value, np.ndarray) and value.dtype.kind in "USO"):
+        raise FeedbackError(f"{key}={value!r} is text; give {what}")
+    try:
+        tensor = torch.as_tensor(value, device=device)
+    except (TypeError, ValueError, RuntimeError) as e:
+        raise FeedbackError(f"{key}={value!r} is not numbers ({e}); give {what}") from e
+    if tensor.dtype == torch.bool or tensor.is_complex():
+        raise FeedbackError(f"{key}={value!r} is {tensor.dtype}; give {what}")
+    return tensor
+
+
+def _integral(batch: dict[str, Tensor], key: str, size: int, n: int, device, what: str) -> Tensor:
+    """(n,) long: one index per sample, given as (n,) or (n, 1) (lerobot's batches), or a scalar for n = 1."""
+    if batch.get(key) is None:
+        return torch.zeros(n, dtype=torch.long, device=device)
+    value = _numbers(batch, key, device, what)
+    if tuple(value.shape) not in ((n,), (n, 1)) and not (n == 1 and value.dim() == 0):
+        raise FeedbackError(
+            f"{key} has shape {tuple(value.shape)} for a batch of {n}; give ({n}, 1): one index per sample, {what}"
+        )
+    value = value.reshape(n)
+    if value.is_floating_point() and (not torch.isfinite(value).all() or (value != value.round()).any()):
+        raise FeedbackError(f"{key}={value.tolist()} is not an integer index; give {what}")
+    if (value < 0).any() or (value >= size).any():
+        raise FeedbackError(f"{key}={value.tolist()} is outside 0..{size - 1}; give {what}")
+    return value.long()
+
+
+def read_feedback(batch: dict[str, Tensor], n: int, device: torch.device) -> FeedbackBatch:
+    """The batch's feedback, validated, its vector clipped to feedback.VECTOR_LIMIT (so any finite size leaves the
+    encoder and the IK finite); absent keys mean no feedback."""
+    token = _integral(
+        batch, FEEDBACK_TOKEN, len(VOCAB), n, device, f"an index into {list(VOCAB)} (feedback.TOKEN_ID[word])"
+    )
+    arm = _integral(batch, FEEDBACK_ARM, len(ARMS), n, device, "0 (both), 1 (left) or 2 (right)")
+    if batch.get(FEEDBACK_VECTOR) is None:
+        return FeedbackBatch(token=token, vector=torch.zeros(n, VECTOR_DIM, device=device), arm=arm)
+    what = f"({n}, {VECTOR_DIM}) numbers: dx, dy, dz [m], droll, dpitch, dyaw [rad]"
+    vector = _numbers(batch, FEEDBACK_VECTOR, device, what)
+    if tuple(vector.shape) != (n, VECTOR_DIM) and not (n == 1 and tuple(vector.shape) == (VECTOR_DIM,)):
+        raise FeedbackError(f"{FEEDBACK_VECTOR} has shape {tuple(vector.shape)}; give {what}")
+    if not vector.is_floating_point():
+        vector = vector.float()
+    vector = vector.reshape(n, VECTOR_DIM)
+    if not torch.isfinite(vector).all():
+        raise FeedbackError(f"{FEEDBACK_VECTOR} holds NaN or inf; give finite values (zeros if unknown)")
+    # Clipped in the given precision: a float64 1e300 is finite there, but inf once cast to float32.
+    limit = torch.tensor(VECTOR_LIMIT, dtype=vector.dtype, device=device)
+    vector = vector.clamp(-limit, limit).float()
+    return FeedbackBatch(token=token, vector=vector, arm=arm)
+
+
+class FrozenACTPolicy(PreTrainedPolicy):
+    """A frozen ACT (`self.base`) whose actions a subclass corrects from the operator's feedback.
+
+    The base is read once: from `base_policy_path` when the policy is made, or, when it is loaded, from this
+    policy's own checkpoint (its `base.*` tensors and buffers), so the base folder may be gone by then. It has
+    no gradients and stays in eval mode whatever mode lerobot's loops set, so ACT's dropout and VAE branch never
+    switch on. `action_scale` holds the joint units per normalized action unit. Subclasses implement
+    `_select_action` and `_predict_action_chunk`; the public calls wrap them once here.
+    """
+
+    config_class = FrozenACTConfig
+    name = "frozen_act"
+
+    def __init__(self, config: FrozenACTConfig, weights_from_checkpoint: bool = False, **kwargs):
+        super().__init__(config)
+        self.config = config
+        if weights_from_checkpoint:
+            self.base = build_act(config.base_config)
+            self.base_stats = None  # the checkpoint's tensors hold what the policy needs of them
+        else:
+            self.base = load_act(config.base_policy_path, config.base_config)
+            self.base_stats = read_base_stats(config.base_policy_path)
+        self._check_features()
+        self.register_buffer("action_scale", action_affine(self.base.config, self.base_stats)[1])
+
+    @classmethod
+    def from_pretrained(cls, pretrained_name_or_path, **kwargs):
+        """The base's weights come from this checkpoint. Its files are checked first, so a truncated or corrupted
+        one is named."""
+        check_checkpoint(pretrained_name_or_path, CHECKPOINT_FIX)
+        kwargs.setdefault("strict", True)
+        return super().from_pretrained(pretrained_name_or_path, weights_from_checkpoint=True, **kwargs)
+
+    def _check_features(self) -> None:
+        """The dataset (or env) must be the robot the base was trained on."""
+        cfg, base_cfg = self.config, self.base.config
+        mine = {**(cfg.input_features or {}), **(cfg.output_features or {})}
+        for key, feature in {**base_cfg.input_features, **base_cfg.output_features}.items():
+            if key in mine and tuple(mine[key].shape) != tuple(feature.shape):
+                raise PolicyConfigError(
+                    f"feature '{key}' has shape {tuple(mine[key].shape)} here but {tuple(feature.shape)} in the "
+                    f"base ACT ({cfg.base_policy_path}); use a dataset of the robot and cameras the base was "
+                    "trained on, or a base trained on this dataset"
+                )
+
+    def train(self, mode: bool = True):
+        super().train(mode)
+        self.base.eval()
+        return self
+
+    def trainable_named_parameters(self) -> Iterator[tuple[str, nn.Parameter]]:
+        return ((n, p) for n, p in self.named_parameters() if not n.startswith("base."))
+
+    def get_optim_params(self) -> list[nn.Parameter]:
+        return [p for _, p in self.trainable_named_parameters()]
+
+    def reset(self):
+        self.base.reset()
+
+    def _ensure_eval(self) -> None:
+        """lerobot's loops may leave the policy in train mode; a full eval() walk per step costs ms."""
+        if self.training:
+            self.eval()
+
+    @torch.no_grad()
+    def select_action(self, batch: dict[str, Tensor]) -> Tensor:
+        self._ensure_eval()
+        return self._select_action(batch)
+
+    @torch.no_grad()
+    def predict_action_chunk(self, batch: dict[str, Tensor]) -> Tensor:
+        self._ensure_eval()
+        return self._predict_action_chunk(batch)
+
+    @abc.abstractmethod
+    def _select_action(self, batch: dict[str, Tensor]) -> Tensor:
+        """The next action (B, A), normalized, checked finite."""
+
+    @abc.abstractmethod
+    def _predict_action_chunk(self, batch: dict[str, Tensor]) -> Tensor:
+        """The chunk (B, k, A), normalized, checked finite."""
+
+    def _finite(self, action: Tensor, batch: dict[str, Tensor]) -> Tensor:
+        """`action` itself if all finite; else the policy is reset (its next call plans afresh from its own
+        observation) and an error names where the NaN or inf came from, so none ever reaches a robot."""
+        if torch.isfinite(action).all():
+            return action
+        self.reset()
+        samples = (~torch.isfinite(action)).reshape(action.shape[0], -1).any(1).nonzero().flatten().tolist()
+        bad = sorted(
+            k
+            for k, v in batch.items()
+            if isinstance(v, Tensor) and v.is_floating_point() and not torch.isfinite(v).all()
+        )
+        if bad:
+            cause = (
+                f"the observation holds NaN or inf in {bad}; fix what sends it (a robot's or env's reading, or "
+                "normalization stats with NaN or a zero range)"
+            )
+        else:
+            cause = (
+                "its observation is finite, so the checkpoint's weights or normalization stats hold NaN or inf, "
+                "or the observation lies far outside what the base was trained on; re-train or re-save the "
+                "checkpoint, or check the observation's units"
+            )
+        raise NonFiniteActionError(
+            f"{self.name} computed a non-finite action for sample(s) {samples} and returns none: {cause}"
+        )

@@ -3,217 +3,16 @@
     lerobot-orpa-perturb --source.repo_id=local/demos --source.root=data/demos \
         --repo_id=local/corrective --root=data/corrective --episodes_per_demo=4 --mode=resim
 
-See docs/perturb.md for the flags, the frame layout and the time alignment.
+The run is lerobot_orpa.data.generate.perturb; see docs/perturb.md for the flags, the frame layout and the
+time alignment.
 """
 
-import math
-import time
-from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from lerobot.configs import parser
-from lerobot.datasets.lerobot_dataset import LeRobotDataset
-from lerobot.utils.constants import HF_LEROBOT_HOME
-from tqdm import tqdm
 
-from lerobot_orpa.data.corrective import camera_size, features, write_episode, write_records
-from lerobot_orpa.data.staging import push, staged_root
-from lerobot_orpa.data.execution import Job, run
-from lerobot_orpa.data.perturbation import ARM_CHOICES, MODES, sample_specs, start_step
-from lerobot_orpa.data.source import IMAGE_PREFIX, DemoSource
-from lerobot_orpa.feedback import DIRECTIONS, TRANSLATIONS, rotation_range
-from lerobot_orpa.scripts.ordered_pool import ordered_map
-from lerobot_orpa.shard import ShardConfig
-from lerobot_orpa.sim.aloha_sim import RENDER_QUALITIES
-
-
-@dataclass
-class SourceConfig:
-    repo_id: str = ""
-    root: str | None = None
-
-
-@dataclass
-class PerturbConfig:
-    source: SourceConfig = field(default_factory=SourceConfig)
-    repo_id: str = ""
-    root: str | None = None
-    # Feedback words to sample from (lerobot_orpa.feedback.DIRECTIONS); default the six translations.
-    directions: list[str] = field(default_factory=lambda: list(TRANSLATIONS))
-    # Offset size, uniform in [min, max]: metres for translations, radians for rotations.
-    magnitude_min: float = 0.02
-    magnitude_max: float = 0.05
-    # Radians for rotation words, so one dataset can mix centimetres and tenths of a radian; unset = the above.
-    rotation_magnitude_min: float | None = None
-    rotation_magnitude_max: float | None = None
-    arm: str = "both"  # left | right | both (a random arm per episode)
-    start_phase: str = "start"  # "start" or a phase name of lerobot_orpa.sim.PHASES[task]
-    good_fraction: float = 0.1  # share of unperturbed episodes, labelled `good`
-    episodes_per_demo: int = 1
-    seed: int = 0
-    num_workers: int = 0  # processes that compute episodes; 0 = in the main process
-    mode: str = "resim"  # resim (action + observation) | kinematic (action only, any ALOHA dataset)
-    # resim: this share of the perturbed episodes is made kinematic instead. Their observations are the
-    # demo's, i.e. the arm as it is once a correction has brought it back, with the same residual target:
-    # without them the residual has only seen the arm off-target and fades as the arm recovers.
-    action_only_fraction: float = 0.0
-    # This share of the perturbed episodes is an execution error (the action_offset fault): the chunk in
-    # observation.perturbed_action is the demo's, which a good base commands, and `action` is the command
-    # whose shifted execution is the demo. The rest hold the error in the chunk (a base that plans wrong),
-    # with the demo as `action`. Under action_offset the base's chunk is right and only its execution is off.
-    execution_fraction: float = 0.0
-    perceived_env_state: bool = False  # resim: write the displaced target as observation.environment_state
-    images: bool = True  # keep the source's cameras (resim re-renders them; kinematic copies them)
-    render_quality: str = "fast"  # resim rendering: fast | faithful (match the source's recording)
-    task: str | None = None  # sim task; inferred from the source when omitted
-    overwrite: bool = False
-    push_to_hub: bool = False
-    hub_repo_id: str | None = None  # defaults to repo_id
-    # This machine's contiguous slice of the episodes, all sampled from --seed (docs/sharding.md).
-    shard: ShardConfig = field(default_factory=ShardConfig)
-
-
-def validate(cfg: PerturbConfig) -> None:
-    """Raise ValueError naming the flag for every input that cannot be right before touching data."""
-    if not cfg.source.repo_id:
-        raise ValueError("--source.repo_id is required: the demo dataset to perturb")
-    if not cfg.repo_id:
-        raise ValueError("--repo_id is required: the name of the corrective dataset to write")
-    if cfg.root is None:
-        raise ValueError("--root is required: the folder to write the corrective dataset to")
-    if cfg.mode not in MODES:
-        raise ValueError(f"unknown --mode={cfg.mode!r}; use one of {list(MODES)}")
-    for flag in ("magnitude_min", "magnitude_max", "rotation_magnitude_min", "rotation_magnitude_max"):
-        value = getattr(cfg, flag)
-        if value is not None and not math.isfinite(value):
-            raise ValueError(f"--{flag}={value} must be a finite number (metres, or radians for rotation words)")
-    if not cfg.directions:
-        raise ValueError(f"--directions is empty; give some of {list(DIRECTIONS)}")
-    unknown = [d for d in cfg.directions if d not in DIRECTIONS]
-    if unknown:
-        raise ValueError(f"unknown --directions {unknown}; use words of {list(DIRECTIONS)}")
-    if cfg.magnitude_min < 0 or cfg.magnitude_max < 0:
-        raise ValueError(
-            f"--magnitude_min={cfg.magnitude_min} / --magnitude_max={cfg.magnitude_max} must be >= 0 "
-            "(the direction word carries the sign)"
-        )
-    if cfg.magnitude_min > cfg.magnitude_max:
-        raise ValueError(f"--magnitude_min={cfg.magnitude_min} is above --magnitude_max={cfg.magnitude_max}; swap them")
-    rot_min, rot_max = rotation_range(cfg.magnitude_min, cfg.magnitude_max, cfg.rotation_magnitude_min,
-                                      cfg.rotation_magnitude_max)
-    if rot_min < 0 or rot_min > rot_max:
-        raise ValueError(
-            f"--rotation_magnitude_min={rot_min} / --rotation_magnitude_max={rot_max} (radians) need "
-            "0 <= min <= max; leave both unset to use --magnitude_min/max"
-        )
-    if cfg.arm not in ARM_CHOICES:
-        raise ValueError(f"unknown --arm={cfg.arm!r}; use one of {list(ARM_CHOICES)}")
-    if not 0.0 <= cfg.good_fraction <= 1.0:
-        raise ValueError(f"--good_fraction={cfg.good_fraction} must be in [0, 1]")
-    if cfg.episodes_per_demo < 1:
-        raise ValueError(f"--episodes_per_demo={cfg.episodes_per_demo} must be >= 1")
-    if cfg.num_workers < 0:
-        raise ValueError(f"--num_workers={cfg.num_workers} must be >= 0")
-    if not 0.0 <= cfg.action_only_fraction <= 1.0:
-        raise ValueError(f"--action_only_fraction={cfg.action_only_fraction} must be in [0, 1]")
-    if cfg.action_only_fraction > 0 and cfg.mode != "resim":
-        raise ValueError(
-            f"--action_only_fraction={cfg.action_only_fraction} mixes kinematic episodes into a resim dataset; "
-            "with --mode=kinematic every episode is action-only already, so leave it at 0"
-        )
-    if not 0.0 <= cfg.execution_fraction <= 1.0:
-        raise ValueError(f"--execution_fraction={cfg.execution_fraction} must be in [0, 1]")
-    if cfg.execution_fraction > 0 and cfg.perceived_env_state:
-        raise ValueError(
-            f"--execution_fraction={cfg.execution_fraction} makes execution errors, but --perceived_env_state=true "
-            "makes perception errors (a base that plans toward a displaced object); use one of them"
-        )
-    if cfg.perceived_env_state and cfg.mode != "resim":
-        raise ValueError("--perceived_env_state=true needs --mode=resim (kinematic mode copies observations)")
-    if cfg.render_quality not in RENDER_QUALITIES:
-        raise ValueError(f"unknown --render_quality={cfg.render_quality!r}; use one of {list(RENDER_QUALITIES)}")
-    source = Path(cfg.source.root or HF_LEROBOT_HOME / cfg.source.repo_id).resolve()
-    root = Path(cfg.root).resolve()
-    if root == source or root in source.parents or source in root.parents:
-        raise ValueError(
-            f"--root={cfg.root} is, contains or is inside --source.root={source}, the demos this run reads; "
-            "writing there (--overwrite=true) would replace them; pick a --root outside the source"
-        )
-    if Path(cfg.root).exists() and not cfg.overwrite:
-        raise FileExistsError(f"--root={cfg.root} already exists; pass --overwrite=true to replace it or pick another --root")
-
-
-def perturb(cfg: PerturbConfig) -> Path:
-    """Write the corrective dataset at cfg.root; returns root. Raises ValueError for bad input."""
-    validate(cfg)
-    source = DemoSource(cfg.source.repo_id, cfg.source.root, cfg.mode, cfg.task)
-    task = source.task
-    if cfg.mode == "resim" and task is None:
-        raise ValueError("--mode=resim needs the sim task and it could not be inferred from the source; pass --task")
-    first = start_step(task, cfg.start_phase)
-    specs = sample_specs(
-        source.num_episodes, cfg.episodes_per_demo, cfg.directions, cfg.magnitude_min, cfg.magnitude_max,
-        cfg.arm, cfg.start_phase, first, cfg.good_fraction, cfg.seed, cfg.mode, cfg.action_only_fraction,
-        cfg.execution_fraction, cfg.rotation_magnitude_min, cfg.rotation_magnitude_max,
-    )
-    # This shard's slice, numbered as its own dataset numbers them (lerobot-orpa-merge adds the offset back).
-    specs = [replace(spec, episode_index=i) for i, spec in enumerate(cfg.shard.take(
-        specs, f"corrective episodes (source episodes x --episodes_per_demo={cfg.episodes_per_demo})"))]
-    cameras = source.camera_keys if cfg.images else []
-    sizes = {camera_size(source, key) for key in cameras}
-    if len(sizes) > 1:
-        raise ValueError(f"the source's cameras have different sizes {sizes}; pass --images=false")
-    height, width = sizes.pop() if sizes else (480, 640)
-    if any(s.mode == "kinematic" for s in specs) and cfg.mode == "resim" and source.episode(0).env_state is None:
-        raise ValueError(
-            "--action_only_fraction>0 copies the demo's observation.environment_state into the action-only "
-            "episodes, and this source has none; record the demos with lerobot-orpa-sim-record or pass "
-            "--action_only_fraction=0"
-        )
-    env_dim = None
-    if cfg.mode == "resim":
-        env_dim = len(source.episode(0).object_pose)
-    elif source.episode(0).env_state is not None:
-        env_dim = source.episode(0).env_state.shape[1]
-
-    root = Path(cfg.root)
-    start = time.perf_counter()
-    with staged_root(root, cfg.overwrite) as (staging, scratch):
-        dataset = LeRobotDataset.create(
-            cfg.repo_id, source.fps, features(source, cameras, env_dim), root=staging,
-            robot_type=source.dataset.meta.robot_type, use_videos=bool(source.dataset.meta.video_keys),
-        )
-        jobs = (
-            Job(
-                spec=spec, task=task, reference=source.episode(spec.source_episode).action,
-                object_pose=source.episode(spec.source_episode).object_pose,
-                cameras=tuple(k.removeprefix(IMAGE_PREFIX) for k in cameras) if spec.mode == "resim" else (),
-                height=height, width=width, render_quality=cfg.render_quality, image_dir=scratch,
-                replan=cfg.perceived_env_state,
-            )
-            for spec in specs
-        )
-        records = []
-        try:  # finalize even on failure: lerobot's writer would otherwise flush into the staging folder once it is gone
-            executions = ordered_map(run, jobs, cfg.num_workers, import_main=False)
-            for spec, execution in tqdm(zip(specs, executions), total=len(specs), desc="perturb"):
-                episode = source.episode(spec.source_episode)
-                write_episode(dataset, source, episode, spec, execution, cameras, task,
-                              cfg.perceived_env_state)
-                records.append({
-                    **spec.record(), "task": task, "perceived_env_state": cfg.perceived_env_state,
-                    "source_repo_id": cfg.source.repo_id, "source_episode_index": episode.index,
-                    "source_seed": episode.record.get("seed"),
-                    "object_pose": None if episode.object_pose is None else episode.object_pose.tolist(),
-                })
-        finally:
-            dataset.finalize()
-        write_records(staging, records)
-    elapsed = time.perf_counter() - start
-    print(f"wrote {len(specs)} corrective episodes to {root} in {elapsed:.1f} s ({len(specs) / elapsed:.2f} episodes/s)")
-    if cfg.push_to_hub:
-        push(root, cfg.hub_repo_id or cfg.repo_id)
-    return root
+from lerobot_orpa.data.generate import PerturbConfig, perturb
+from lerobot_orpa.errors import run_cli
 
 
 @parser.wrap()
@@ -222,10 +21,7 @@ def _cli(cfg: PerturbConfig) -> Path:
 
 
 def main() -> None:
-    try:
-        _cli()
-    except (ValueError, FileExistsError, RuntimeError) as e:  # SourceError, KinematicsError, FeedbackError too
-        raise SystemExit(f"lerobot-orpa-perturb: error: {e}") from e
+    run_cli("lerobot-orpa-perturb", _cli)
 
 
 if __name__ == "__main__":

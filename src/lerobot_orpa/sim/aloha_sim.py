@@ -10,26 +10,18 @@ from __future__ import annotations
 import numpy as np
 from dm_control import mujoco as dm_mujoco
 from gym_aloha.constants import DT, START_ARM_POSE
-from lerobot_orpa.sim.tasks import (
-    ASSETS,
-    check_object_pose,
-    check_task,
-    cube_held_by_left,
-    gym_task,
-    reward,
-)
 
-ARMS = ("left", "right")
+from lerobot_orpa.core.robot import ARMS, GRIP_POINT
+from lerobot_orpa.core.tasks import check_object_pose, check_task
+from lerobot_orpa.sim.tasks import ASSETS, SimError, cube_held_by_left, gym_task, reward
+
 RENDER_QUALITIES = ("fast", "faithful")
-# The grip point in the gripper_link frame: between the finger pads, 2.4 cm short of the fingertips
-# (the finger meshes span x = 0.064..0.154 there). gripper_pose() and the scripted planner both use it.
-GRIP_OFFSET = np.array([0.13, 0.0, 0.0])
 
 
 def load_physics(xml_path, render_quality: str = "faithful") -> dm_mujoco.Physics:
     """A fresh Physics (its own model copy); "fast" turns off shadows and MSAA before any rendering."""
     if render_quality not in RENDER_QUALITIES:
-        raise ValueError(f"unknown render_quality {render_quality!r}; use one of {list(RENDER_QUALITIES)}")
+        raise SimError(f"unknown render_quality {render_quality!r}; use one of {list(RENDER_QUALITIES)}")
     physics = dm_mujoco.Physics.from_xml_path(str(xml_path))
     if render_quality == "fast":
         physics.model.light_castshadow[:] = 0
@@ -40,10 +32,10 @@ def load_physics(xml_path, render_quality: str = "faithful") -> dm_mujoco.Physic
 def grip_pose(physics, arm: str) -> tuple[np.ndarray, np.ndarray]:
     """World pose (pos, quat wxyz) of an arm's grip point."""
     if arm not in ARMS:
-        raise ValueError(f"unknown arm {arm!r}; use one of {list(ARMS)}")
+        raise SimError(f"unknown arm {arm!r}; use one of {list(ARMS)}")
     body = f"vx300s_{arm}/gripper_link"
     rot = physics.named.data.xmat[body].reshape(3, 3)
-    pos = physics.named.data.xpos[body] + rot @ GRIP_OFFSET
+    pos = physics.named.data.xpos[body] + rot @ np.asarray(GRIP_POINT)
     return pos.copy(), physics.named.data.xquat[body].copy()
 
 
@@ -60,12 +52,12 @@ class AlohaSim:
     ):
         self.task = check_task(task)
         if height <= 0 or width <= 0:
-            raise ValueError(f"height and width must be positive, got height={height} width={width}")
+            raise SimError(f"height and width must be positive, got height={height} width={width}")
         self.physics = load_physics(ASSETS[task][0], render_quality)
         names = {self.physics.model.id2name(i, "camera") for i in range(self.physics.model.ncam)}
         unknown = [c for c in cameras if c not in names]
         if unknown:
-            raise ValueError(f"unknown cameras {unknown}; use some of {sorted(names)}")
+            raise SimError(f"unknown cameras {unknown}; use some of {sorted(names)}")
         self.cameras = tuple(cameras)
         self.height, self.width = height, width
         self.n_substeps = round(DT / self.physics.model.opt.timestep)
@@ -82,10 +74,10 @@ class AlohaSim:
 
     def step(self, action) -> None:
         if not self._reset_done:
-            raise RuntimeError("call AlohaSim.reset(object_pose) before step()")
+            raise SimError("call AlohaSim.reset(object_pose) before step()")
         action = np.asarray(action, dtype=np.float64).reshape(-1)
         if action.shape != (14,):
-            raise ValueError(f"action has {action.shape[0]} values; give 14 (6 joints + gripper per arm)")
+            raise SimError(f"action has {action.shape[0]} values; give 14 (6 joints + gripper per arm)")
         self._gym_task.before_step(action, self.physics)
         self.physics.step(self.n_substeps)
 
@@ -113,6 +105,4 @@ class AlohaSim:
         return grip_pose(self.physics, arm)
 
     def render(self) -> dict[str, np.ndarray]:
-        return {
-            cam: self.physics.render(height=self.height, width=self.width, camera_id=cam) for cam in self.cameras
-        }
+        return {cam: self.physics.render(height=self.height, width=self.width, camera_id=cam) for cam in self.cameras}

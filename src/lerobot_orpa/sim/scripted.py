@@ -13,7 +13,6 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass, field
 
-import mujoco
 import numpy as np
 from gym_aloha.constants import (
     DT,
@@ -22,31 +21,13 @@ from gym_aloha.constants import (
     unnormalize_puppet_gripper_position,
 )
 
-from lerobot_orpa.sim.aloha_sim import ARMS, GRIP_OFFSET, grip_pose, load_physics
-from lerobot_orpa.sim.tasks import ASSETS, INSERTION, TRANSFER_CUBE, check_object_pose, check_task
+from lerobot_orpa.core import rotation
+from lerobot_orpa.core.fault import Fault
+from lerobot_orpa.core.robot import ARMS, GRIP_POINT
+from lerobot_orpa.core.tasks import EPISODE_STEPS, INSERTION, PHASES, TRANSFER_CUBE, check_object_pose, check_task
+from lerobot_orpa.sim.aloha_sim import AlohaSim, grip_pose, load_physics
+from lerobot_orpa.sim.tasks import ASSETS, SimError
 
-EPISODE_STEPS = 400
-# Named phases and their first step, per task: callers start a perturbation in a named phase.
-PHASES: dict[str, list[tuple[str, int]]] = {
-    TRANSFER_CUBE: [
-        ("approach", 0),
-        ("descend", 90),
-        ("grasp", 130),
-        ("lift", 160),
-        ("meet", 200),
-        ("handover", 260),
-        ("retreat", 320),
-    ],
-    INSERTION: [
-        ("approach", 0),
-        ("descend", 90),
-        ("grasp", 130),
-        ("lift", 160),
-        ("meet", 200),
-        ("insert", 270),
-        ("hold", 340),
-    ],
-}
 _T = {task: dict(phases) for task, phases in PHASES.items()}
 OPEN, CLOSED = 1.0, 0.0
 # Gripper command at the start pose, so the first action matches where the fingers are.
@@ -74,27 +55,23 @@ _PLAN_ROLL_DAMPING = 10.0  # N m s / rad
 
 @dataclass
 class EEPerturbation:
-    """A constant world-frame offset (dx, dy, dz, droll, dpitch, dyaw) of one arm's grip point from start_step on.
+    """A fault on one arm's grip point from start_step on, in the scripted planner.
 
     The offset is blended in over ramp_steps so the arm is not yanked; the timing of every phase is unchanged,
     so frame t of a perturbed episode aligns with frame t of its reference.
     """
 
-    arm: str
-    offset: np.ndarray
+    fault: Fault
     start_step: int = 0
     ramp_steps: int = 10
 
     def __post_init__(self):
-        if self.arm not in ARMS:
-            raise ValueError(f"EEPerturbation.arm is {self.arm!r}; use one of {list(ARMS)}")
-        self.offset = np.asarray(self.offset, dtype=np.float64).reshape(-1)
-        if self.offset.shape != (6,) or not np.isfinite(self.offset).all():
-            raise ValueError("EEPerturbation.offset needs 6 finite values: dx, dy, dz, droll, dpitch, dyaw")
+        if self.fault.good:
+            raise SimError("EEPerturbation.fault is `good`; give no perturbation for an unperturbed demo")
         if not 0 <= self.start_step < EPISODE_STEPS:
-            raise ValueError(f"EEPerturbation.start_step is {self.start_step}; use 0..{EPISODE_STEPS - 1}")
+            raise SimError(f"EEPerturbation.start_step is {self.start_step}; use 0..{EPISODE_STEPS - 1}")
         if self.ramp_steps < 0:
-            raise ValueError(f"EEPerturbation.ramp_steps is {self.ramp_steps}; use >= 0")
+            raise SimError(f"EEPerturbation.ramp_steps is {self.ramp_steps}; use >= 0")
 
     def weight(self, step: int) -> float:
         if step < self.start_step:
@@ -102,48 +79,9 @@ class EEPerturbation:
         return min(1.0, (step - self.start_step + 1) / (self.ramp_steps + 1))
 
 
-def _axis_quat(axis, angle: float) -> np.ndarray:
-    q = np.zeros(4)
-    mujoco.mju_axisAngle2Quat(q, np.asarray(axis, dtype=np.float64), angle)
-    return q
-
-
-def _mul(*quats) -> np.ndarray:
-    out = np.array([1.0, 0.0, 0.0, 0.0])
-    for q in quats:
-        res = np.zeros(4)
-        mujoco.mju_mulQuat(res, out, q)
-        out = res
-    return out
-
-
-def _euler_world(droll: float, dpitch: float, dyaw: float) -> np.ndarray:
-    """Rotation about world x, then y, then z."""
-    return _mul(_axis_quat([0, 0, 1], dyaw), _axis_quat([0, 1, 0], dpitch), _axis_quat([1, 0, 0], droll))
-
-
-def _rot(q) -> np.ndarray:
-    m = np.zeros(9)
-    mujoco.mju_quat2Mat(m, np.asarray(q, dtype=np.float64))
-    return m.reshape(3, 3)
-
-
-def _slerp(q0, q1, s: float) -> np.ndarray:
-    q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
-    dot = float(np.dot(q0, q1))
-    if dot < 0:
-        q1, dot = -q1, -dot
-    if dot > 0.9995:
-        q = q0 + s * (q1 - q0)
-    else:
-        theta = np.arccos(dot)
-        q = (np.sin((1 - s) * theta) * q0 + np.sin(s * theta) * q1) / np.sin(theta)
-    return q / np.linalg.norm(q)
-
-
 def _down_quat(yaw: float, pitch: float = np.pi / 2) -> np.ndarray:
     """Gripper pointing along heading `yaw`, tilted down by `pitch` (pi/2 = straight down)."""
-    return _mul(_axis_quat([0, 0, 1], yaw), _axis_quat([0, 1, 0], pitch))
+    return rotation.quat_mul(rotation.axis_angle((0, 0, 1), yaw), rotation.axis_angle((0, 1, 0), pitch))
 
 
 @dataclass
@@ -169,7 +107,7 @@ class _Plan:
         k = max(i for i, w in enumerate(wps) if w.t <= t)
         a, b = wps[k], wps[k + 1]
         s = (t - a.t) / (b.t - a.t)
-        return a.pos + s * (b.pos - a.pos), _slerp(a.quat, b.quat, s), a.gripper + s * (b.gripper - a.gripper)
+        return a.pos + s * (b.pos - a.pos), rotation.slerp(a.quat, b.quat, s), a.gripper + s * (b.gripper - a.gripper)
 
 
 def _transfer_plan(cube, start, measured) -> _Plan:
@@ -180,7 +118,7 @@ def _transfer_plan(cube, start, measured) -> _Plan:
     heading = np.arctan2(c[1] - _ARM_BASE["right"][1], c[0] - _ARM_BASE["right"][0])
     q_pick = _down_quat(heading, PICK_PITCH)
     q_meet_r = _down_quat(np.pi, np.pi / 3)
-    q_meet_l = _mul(_axis_quat([1, 0, 0], np.pi / 2))  # horizontal toward +x, fingers closing along z
+    q_meet_l = rotation.axis_angle((1, 0, 0), np.pi / 2)  # horizontal toward +x, fingers closing along z
     meet_r = np.array([0.06, 0.5, 0.26])
     held = measured.get("cube", meet_r + np.array([-0.0, 0, 0]))
     grip_l = held + np.array([-0.015, 0.0, 0.0])
@@ -202,7 +140,7 @@ def _transfer_plan(cube, start, measured) -> _Plan:
     ]
     left = [
         W(0, p0l, q0l, START_GRIPPER),
-        W(t["grasp"], idle_l, _slerp(q0l, q_meet_l, 0.5), OPEN),
+        W(t["grasp"], idle_l, rotation.slerp(q0l, q_meet_l, 0.5), OPEN),
         W(t["meet"], pre_meet_l, q_meet_l, OPEN),
         W(t["handover"], pre_meet_l, q_meet_l, OPEN),
         W(t["handover"] + 30, grip_l, q_meet_l, OPEN),
@@ -312,8 +250,6 @@ def _reference_in_hand(task: str, pose_bytes: bytes) -> dict[str, np.ndarray]:
 def _simulate(task, pose, perturbation, measured, steps) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """`steps` actions of the plan, and the in-hand poses it measured (or was given as `measured`, used
     from the measuring step on, as the reference uses its own)."""
-    from lerobot_orpa.sim.aloha_sim import AlohaSim
-
     physics = _mocap_physics(task)
     with physics.reset_context():
         physics.data.qpos[:16] = START_ARM_POSE
@@ -328,6 +264,8 @@ def _simulate(task, pose, perturbation, measured, steps) -> tuple[np.ndarray, di
     in_hand: dict[str, np.ndarray] = {}  # until the measuring step, every plan uses the defaults
     plan = _PLANNERS[task](pose, start, in_hand)
     n_substeps = round(DT / physics.model.opt.timestep)
+    offset = None if perturbation is None else perturbation.fault.offset
+    grip_point = np.asarray(GRIP_POINT)
     actions = np.zeros((steps, 14))
     integral = np.zeros(14)
     for t in range(steps):
@@ -337,11 +275,11 @@ def _simulate(task, pose, perturbation, measured, steps) -> tuple[np.ndarray, di
         grippers = []
         for i, arm in enumerate(ARMS):
             pos, quat, grip = plan.target(arm, t)
-            if perturbation is not None and perturbation.arm == arm:
+            if perturbation is not None and perturbation.fault.arm == arm:
                 w = perturbation.weight(t)
-                pos = pos + w * perturbation.offset[:3]
-                quat = _mul(_euler_world(*(w * perturbation.offset[3:])), quat)
-            physics.data.mocap_pos[i] = pos - _rot(quat) @ GRIP_OFFSET
+                pos = pos + w * offset[:3]
+                quat = rotation.rotate(quat, w * offset[3:])
+            physics.data.mocap_pos[i] = pos - rotation.to_matrix(quat) @ grip_point
             physics.data.mocap_quat[i] = quat
             grippers.append(grip)
         g = [unnormalize_puppet_gripper_position(x) for x in grippers]
@@ -351,7 +289,9 @@ def _simulate(task, pose, perturbation, measured, steps) -> tuple[np.ndarray, di
         reference = np.concatenate([qpos[0:6], [grippers[0]], qpos[8:14], [grippers[1]]])
         actions[t] = reference + integral
         joint_sim.step(actions[t])
-        integral = np.clip(integral + _KI * _ARM_JOINTS * (reference - joint_sim.qpos()), -_MAX_CORRECTION, _MAX_CORRECTION)
+        integral = np.clip(
+            integral + _KI * _ARM_JOINTS * (reference - joint_sim.qpos()), -_MAX_CORRECTION, _MAX_CORRECTION
+        )
     return actions, in_hand
 
 
@@ -362,8 +302,6 @@ def replay(task: str, object_pose, actions, sim=None, on_frame=None) -> tuple[li
     gripper alone and off the table at the end, since gym-aloha's check passes on a brief touch.
     on_frame(t, sim) is called before each step t (the observation of frame t).
     """
-    from lerobot_orpa.sim.aloha_sim import AlohaSim
-
     sim = AlohaSim(task) if sim is None else sim
     sim.reset(object_pose)
     rewards = []

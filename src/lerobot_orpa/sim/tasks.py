@@ -1,18 +1,17 @@
-"""The two gym-aloha tasks: their MJCF files, object-pose sampling and success checks.
-
-Pose sampling takes an explicit numpy Generator (gym-aloha's own sampler is unseeded in its mocap task
-and goes through a global BOX_POSE), so the same seed always gives the same episode.
-"""
+"""The two gym-aloha tasks in MuJoCo: their MJCF files, rewards and contacts (the tasks as data: core.tasks)."""
 
 from __future__ import annotations
 
-import numpy as np
 from gym_aloha.constants import ASSETS_DIR
 from gym_aloha.tasks.sim import InsertionTask, TransferCubeTask
 
-TRANSFER_CUBE = "AlohaTransferCube-v0"
-INSERTION = "AlohaInsertion-v0"
-TASKS = (TRANSFER_CUBE, INSERTION)
+from lerobot_orpa.core.tasks import INSERTION, TRANSFER_CUBE, check_task
+from lerobot_orpa.errors import OrpaError
+
+
+class SimError(OrpaError, ValueError):
+    """A simulator call that cannot run (an unknown arm or camera, a misshaped action); the message names the fix."""
+
 
 # task -> (joint-control MJCF, mocap (end-effector) MJCF)
 ASSETS = {
@@ -25,16 +24,6 @@ ASSETS = {
         ASSETS_DIR / "bimanual_viperx_end_effector_insertion.xml",
     ),
 }
-# Object pose dimension (environment_state): cube xyz+wxyz, or peg then socket.
-ENV_STATE_DIM = {TRANSFER_CUBE: 7, INSERTION: 14}
-
-# gym-aloha's sampling ranges (gym_aloha.utils.sample_box_pose / sample_insertion_pose), x, y, z.
-_RANGES = {
-    "cube": ((0.0, 0.2), (0.4, 0.6), (0.05, 0.05)),
-    "peg": ((0.1, 0.2), (0.4, 0.6), (0.05, 0.05)),
-    "socket": ((-0.2, -0.1), (0.4, 0.6), (0.05, 0.05)),
-}
-_IDENTITY_QUAT = np.array([1.0, 0.0, 0.0, 0.0])
 
 # gym-aloha's joint task classes; their action, qpos and reward code only reads `physics`, so reusing
 # them keeps our conventions and success identical to theirs (their initialize_episode is not used).
@@ -45,35 +34,6 @@ _REWARD_TASK = {name: cls() for name, cls in _GYM_TASK.items()}
 def gym_task(task: str):
     """A gym-aloha joint task object for its before_step/get_qpos/get_reward code."""
     return _GYM_TASK[check_task(task)]()
-
-
-def check_task(task: str, flag: str = "task") -> str:
-    if task not in TASKS:
-        raise ValueError(f"unknown {flag} {task!r}; use one of {list(TASKS)}")
-    return task
-
-
-def _sample(rng: np.random.Generator, name: str) -> np.ndarray:
-    lo, hi = np.asarray(_RANGES[name], dtype=np.float64).T
-    return np.concatenate([rng.uniform(lo, hi), _IDENTITY_QUAT])
-
-
-def sample_object_pose(task: str, rng: np.random.Generator) -> np.ndarray:
-    """Initial object pose(s) in gym-aloha's ranges: (7,) cube, or (14,) peg then socket."""
-    check_task(task)
-    if task == TRANSFER_CUBE:
-        return _sample(rng, "cube")
-    return np.concatenate([_sample(rng, "peg"), _sample(rng, "socket")])
-
-
-def check_object_pose(task: str, object_pose) -> np.ndarray:
-    pose = np.asarray(object_pose, dtype=np.float64).reshape(-1)
-    if pose.shape != (ENV_STATE_DIM[task],):
-        raise ValueError(
-            f"object_pose for {task} has {pose.shape[0]} values; give {ENV_STATE_DIM[task]} "
-            "(xyz + quaternion wxyz per object)"
-        )
-    return pose
 
 
 def reward(task: str, physics) -> int:

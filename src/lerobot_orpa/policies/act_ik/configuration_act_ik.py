@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+
 from lerobot.configs import PreTrainedConfig
 
 from lerobot_orpa.policies.frozen_base import FrozenACTConfig, PolicyConfigError
 
 FEEDBACK_MODES = ("discrete", "continuous")
 JOINT_OFFSETS = ("fixed", "tracking")
+NOTHING_TO_TRAIN = (
+    "act_ik has nothing to train: make a checkpoint with `python -m "
+    "lerobot_orpa.policies.act_ik.make_checkpoint` and evaluate it with lerobot-eval"
+)
 
 
 @PreTrainedConfig.register_subclass("act_ik")
@@ -47,13 +52,8 @@ class ActIkConfig(FrozenACTConfig):
                 "give positive metres / radians"
             )
 
-    @property
-    def base_chunk_source(self) -> str:
-        """Read by act_orpa's processor factory: act_ik never reads recorded perturbed chunks."""
-        return "policy"
-
     def get_optimizer_preset(self):
-        raise ValueError("act_ik has nothing to train: make a checkpoint with `python -m lerobot_orpa.policies.act_ik.make_checkpoint` and evaluate it with lerobot-eval")
+        raise PolicyConfigError(NOTHING_TO_TRAIN)
 
     @property
     def action_delta_indices(self) -> None:

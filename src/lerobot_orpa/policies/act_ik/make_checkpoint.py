@@ -8,13 +8,20 @@ The folder is written beside --out and moved into place at the end, so a failed 
 half-checkpoint at --out.
 """
 
-
 import shutil
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import draccus
+
+from lerobot_orpa.errors import OutputExistsError, run_cli
+from lerobot_orpa.policies.act_ik.configuration_act_ik import ActIkConfig
+from lerobot_orpa.policies.act_ik.modeling_act_ik import ActIkPolicy
+from lerobot_orpa.policies.act_ik.processor_act_ik import make_act_ik_pre_post_processors
+from lerobot_orpa.policies.frozen_base import PolicyConfigError, act_config_from_dict
+
+PROG = "python -m lerobot_orpa.policies.act_ik.make_checkpoint"
 
 
 @dataclass
@@ -26,19 +33,15 @@ class MakeCheckpointConfig:
     feedback_mode: str = "discrete"
     joint_offset: str = "fixed"
 
+    def __post_init__(self):
+        if not self.base or not self.out:
+            raise PolicyConfigError("give both --base=<ACT checkpoint folder> and --out=<new folder>")
+
 
 def make_checkpoint(cfg: MakeCheckpointConfig) -> Path:
-    import lerobot_policy_act_orpa  # noqa: F401  (registers act_ik)
-    from lerobot_orpa.policies.act_ik.configuration_act_ik import ActIkConfig
-    from lerobot_orpa.policies.act_ik.modeling_act_ik import ActIkPolicy
-    from lerobot_orpa.policies.act_ik.processor_act_ik import make_act_ik_pre_post_processors
-    from lerobot_orpa.policies.frozen_base import act_config_from_dict
-
-    if not cfg.base or not cfg.out:
-        raise ValueError("give both --base=<ACT checkpoint folder> and --out=<new folder>")
     out = Path(cfg.out)
     if out.exists() and any(out.iterdir()):
-        raise FileExistsError(f"--out={out} exists and is not empty; give a new folder or remove it")
+        raise OutputExistsError(f"--out={out} exists and is not empty; give a new folder or remove it")
     config = ActIkConfig(
         base_policy_path=cfg.base,
         offset_size=cfg.offset_size,
@@ -67,8 +70,12 @@ def make_checkpoint(cfg: MakeCheckpointConfig) -> Path:
 
 
 @draccus.wrap()
-def main(cfg: MakeCheckpointConfig):
+def _cli(cfg: MakeCheckpointConfig):
     print(f"act_ik checkpoint written to {make_checkpoint(cfg)}")
+
+
+def main():
+    run_cli(PROG, _cli)
 
 
 if __name__ == "__main__":

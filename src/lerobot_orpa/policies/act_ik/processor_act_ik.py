@@ -1,10 +1,22 @@
-"""act_ik's processors are act_orpa's: the base's normalization, feedback passed through untouched."""
+"""act_ik's processors: the frozen base's (frozen_processor.py), feedback passed through untouched."""
 
 from __future__ import annotations
 
-from lerobot_orpa.policies.act_orpa.processor_act_orpa import make_act_orpa_pre_post_processors
+from typing import Any
+
+import torch
+from lerobot.processor import PolicyAction, PolicyProcessorPipeline
+
+from lerobot_orpa.policies.act_ik.configuration_act_ik import ActIkConfig
+from lerobot_orpa.policies.frozen_processor import make_frozen_act_pre_post_processors
 
 
-def make_act_ik_pre_post_processors(config, dataset_stats=None):
-    """Normalize with the base's stats (read from config.base_policy_path); dataset_stats are unused."""
-    return make_act_orpa_pre_post_processors(config, dataset_stats)
+def make_act_ik_pre_post_processors(
+    config: ActIkConfig,
+    dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None,
+) -> tuple[
+    PolicyProcessorPipeline[dict[str, Any], dict[str, Any]],
+    PolicyProcessorPipeline[PolicyAction, PolicyAction],
+]:
+    """Normalize with the base's stats (read from config.base_policy_path); `dataset_stats` are unused."""
+    return make_frozen_act_pre_post_processors(config)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+
 from lerobot.configs import PreTrainedConfig
 from lerobot.optim import AdamConfig
 
@@ -46,6 +47,8 @@ class ActOrpaConfig(FrozenACTConfig):
     loss_weighting: `none`, or `relative`: each sample's loss divided by its zero residual's, so every sample
         counts as the share of its perturbation left, a 2 cm shift as much as a 0.3 rad turn.
     n_heads: the paper's 6 heads cannot divide hidden 128; 8 can.
+    n_action_steps: chunk steps executed before the base plans again; unset: the base's own. A base that
+        ensembles its chunks (ACT's temporal_ensemble_coeff) plans every step, so it takes 1 only.
     """
 
     feedback_mode: str = "discrete"
@@ -85,9 +88,7 @@ class ActOrpaConfig(FrozenACTConfig):
         if self.loss not in LOSSES:
             raise PolicyConfigError(f"policy.loss={self.loss!r}; use one of {list(LOSSES)}")
         if self.residual_units not in RESIDUAL_UNITS:
-            raise PolicyConfigError(
-                f"policy.residual_units={self.residual_units!r}; use one of {list(RESIDUAL_UNITS)}"
-            )
+            raise PolicyConfigError(f"policy.residual_units={self.residual_units!r}; use one of {list(RESIDUAL_UNITS)}")
         if self.loss_weighting not in LOSS_WEIGHTINGS:
             raise PolicyConfigError(
                 f"policy.loss_weighting={self.loss_weighting!r}; use one of {list(LOSS_WEIGHTINGS)}"
@@ -111,6 +112,20 @@ class ActOrpaConfig(FrozenACTConfig):
         if len(self.feedback_size_noise) != 2 or min(self.feedback_size_noise) < 0:
             raise PolicyConfigError(
                 f"policy.feedback_size_noise={self.feedback_size_noise}; give 2 values >= 0: metres, radians"
+            )
+        if self.n_action_steps is None:
+            self.n_action_steps = int(self.base_config["n_action_steps"])
+        ensemble = self.base_config.get("temporal_ensemble_coeff")
+        if ensemble is not None and self.n_action_steps != 1:
+            raise PolicyConfigError(
+                f"policy.n_action_steps={self.n_action_steps}, but the base ACT ensembles its chunks "
+                f"(temporal_ensemble_coeff={ensemble}) and so acts one step at a time; "
+                "leave policy.n_action_steps unset (or 1)"
+            )
+        if not 0 < self.n_action_steps <= self.base_chunk_size:
+            raise PolicyConfigError(
+                f"policy.n_action_steps={self.n_action_steps} must be in 1..{self.base_chunk_size} "
+                "(the base's chunk_size)"
             )
 
     @property

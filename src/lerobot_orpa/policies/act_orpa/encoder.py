@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from lerobot_orpa.feedback import ARMS, VECTOR_DIM, VOCAB
+from lerobot_orpa.core.feedback import ARMS, VECTOR_DIM, VOCAB
 
 
 class FeedbackEncoder(nn.Module):
@@ -32,9 +32,7 @@ class FeedbackEncoder(nn.Module):
         self.presence = nn.Parameter(torch.zeros(embedding_dim)) if mode == "continuous" else None
         self.arm_embedding = nn.Embedding(len(ARMS), embedding_dim) if use_arm else None
         self.register_buffer("vector_scale", torch.tensor(vector_scale, dtype=torch.float32), persistent=False)
-        self.mlp = nn.Sequential(
-            nn.Linear(embedding_dim, hidden_dim), nn.GELU(), nn.Linear(hidden_dim, output_dim)
-        )
+        self.mlp = nn.Sequential(nn.Linear(embedding_dim, hidden_dim), nn.GELU(), nn.Linear(hidden_dim, output_dim))
 
     def forward(self, token: Tensor, vector: Tensor, arm: Tensor) -> Tensor:
         """token (B,) long, vector (B, 6) float, arm (B,) long -> (B, output_dim)."""

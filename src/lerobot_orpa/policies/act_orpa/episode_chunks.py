@@ -17,6 +17,8 @@ import torch
 from lerobot.datasets.io_utils import load_nested_dataset
 from torch import Tensor
 
+from lerobot_orpa.policies.frozen_base import BatchError
+
 
 class EpisodeChunks:
     """Columns `keys` of the dataset behind `meta` (a LeRobotDatasetMetadata), one row per absolute frame index."""
@@ -44,7 +46,10 @@ class EpisodeChunks:
         """index (B,) absolute frame indices -> ({key: (B, chunk_size, ...)}, is_pad (B, chunk_size))."""
         index = index.reshape(-1).cpu().long()
         if index.numel() and (index.min() < 0 or index.max() >= len(self)):
-            raise IndexError(f"frame index {index.tolist()} outside the dataset's 0..{len(self) - 1}")
+            raise BatchError(
+                f"frame index {index.tolist()} outside the dataset's 0..{len(self) - 1}; give batches of the dataset "
+                "act_orpa was built with (its dataset_meta)"
+            )
         query = index[:, None] + self.steps
         start, end = self.start[index][:, None], self.end[index][:, None]
         is_pad = (query < start) | (query >= end)

@@ -2,44 +2,28 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
-import numpy as np
 import torch
-from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.processor import TransitionKey, create_transition
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
-from torch import Tensor, nn
+from torch import Tensor
 
-from lerobot_orpa.feedback import (
-    ARMS,
-    FEEDBACK_ARM,
-    FEEDBACK_TOKEN,
-    FEEDBACK_VECTOR,
-    NONE,
-    PERTURBED_ACTION,
-    VECTOR_DIM,
-    VECTOR_LIMIT,
-    VOCAB,
-    FeedbackError,
-)
+from lerobot_orpa.core.feedback import PERTURBED_ACTION
 from lerobot_orpa.policies.act_orpa.configuration_act_orpa import ActOrpaConfig
 from lerobot_orpa.policies.act_orpa.encoder import FeedbackEncoder
 from lerobot_orpa.policies.act_orpa.episode_chunks import EpisodeChunks
 from lerobot_orpa.policies.act_orpa.frame_cache import FrameCache, checksum
-from lerobot_orpa.policies.act_orpa.processor_act_orpa import action_normalizer
 from lerobot_orpa.policies.act_orpa.updater import PolicyUpdater
 from lerobot_orpa.policies.frozen_base import (
-    CHECKPOINT_FIX,
+    BatchError,
+    FeedbackBatch,
+    FrozenACTPolicy,
     PolicyConfigError,
-    action_scale,
-    build_act,
-    check_checkpoint,
-    check_finite_action,
-    load_act,
     read_base_stats,
+    read_feedback,
 )
+from lerobot_orpa.policies.frozen_processor import action_normalizer
 
 BACKBONE_FEATURE_DIM = {"resnet18": 512, "resnet34": 512}
 # loss_weighting=relative: a sample's perturbation counts as at least this (rad a joint), so the zero targets
@@ -47,120 +31,30 @@ BACKBONE_FEATURE_DIM = {"resnet18": 512, "resnet34": 512}
 RELATIVE_FLOOR_RAD = 0.01
 
 
-@dataclass
-class FeedbackBatch:
-    token: Tensor  # (B,) long
-    vector: Tensor  # (B, 6) float
-    arm: Tensor  # (B,) long
-
-    @property
-    def given(self) -> Tensor:
-        return self.token != NONE
-
-    def same_as(self, other: FeedbackBatch | None) -> bool:
-        return (
-            other is not None
-            and torch.equal(self.token, other.token)
-            and torch.equal(self.vector, other.vector)
-            and torch.equal(self.arm, other.arm)
-        )
-
-
-def _numbers(batch: dict[str, Tensor], key: str, device, what: str) -> Tensor:
-    """The batch's value for key as a tensor of real numbers; a word, a bool or anything else is refused."""
-    value = batch[key]
-    if isinstance(value, (str, bytes)) or (isinstance(value, np.ndarray) and value.dtype.kind in "USO"):
-        raise FeedbackError(f"{key}={value!r} is text; give {what}")
-    try:
-        tensor = torch.as_tensor(value, device=device)
-    except (TypeError, ValueError, RuntimeError) as e:
-        raise FeedbackError(f"{key}={value!r} is not numbers ({e}); give {what}") from e
-    if tensor.dtype == torch.bool or tensor.is_complex():
-        raise FeedbackError(f"{key}={value!r} is {tensor.dtype}; give {what}")
-    return tensor
-
-
-def _integral(batch: dict[str, Tensor], key: str, size: int, n: int, device, what: str) -> Tensor:
-    """(n,) long: one index per sample, given as (n,) or (n, 1) (lerobot's batches), or a scalar for n = 1."""
-    if batch.get(key) is None:
-        return torch.zeros(n, dtype=torch.long, device=device)
-    value = _numbers(batch, key, device, what)
-    if tuple(value.shape) not in ((n,), (n, 1)) and not (n == 1 and value.dim() == 0):
-        raise FeedbackError(
-            f"{key} has shape {tuple(value.shape)} for a batch of {n}; give ({n}, 1): one index per sample, {what}"
-        )
-    value = value.reshape(n)
-    if value.is_floating_point() and (not torch.isfinite(value).all() or (value != value.round()).any()):
-        raise FeedbackError(f"{key}={value.tolist()} is not an integer index; give {what}")
-    if (value < 0).any() or (value >= size).any():
-        raise FeedbackError(f"{key}={value.tolist()} is outside 0..{size - 1}; give {what}")
-    return value.long()
-
-
-def read_feedback(batch: dict[str, Tensor], n: int, device: torch.device) -> FeedbackBatch:
-    """The batch's feedback, validated, its vector clipped to feedback.VECTOR_LIMIT (so any finite size leaves the
-    encoder and the IK finite); absent keys mean no feedback."""
-    token = _integral(
-        batch, FEEDBACK_TOKEN, len(VOCAB), n, device, f"an index into {list(VOCAB)} (feedback.TOKEN_ID[word])"
-    )
-    arm = _integral(batch, FEEDBACK_ARM, len(ARMS), n, device, "0 (both), 1 (left) or 2 (right)")
-    if batch.get(FEEDBACK_VECTOR) is None:
-        return FeedbackBatch(token=token, vector=torch.zeros(n, VECTOR_DIM, device=device), arm=arm)
-    what = f"({n}, {VECTOR_DIM}) numbers: dx, dy, dz [m], droll, dpitch, dyaw [rad]"
-    vector = _numbers(batch, FEEDBACK_VECTOR, device, what)
-    if tuple(vector.shape) != (n, VECTOR_DIM) and not (n == 1 and tuple(vector.shape) == (VECTOR_DIM,)):
-        raise FeedbackError(f"{FEEDBACK_VECTOR} has shape {tuple(vector.shape)}; give {what}")
-    if not vector.is_floating_point():
-        vector = vector.float()
-    vector = vector.reshape(n, VECTOR_DIM)
-    if not torch.isfinite(vector).all():
-        raise FeedbackError(f"{FEEDBACK_VECTOR} holds NaN or inf; give finite values (zeros if unknown)")
-    # Clipped in the given precision: a float64 1e300 is finite there, but inf once cast to float32.
-    limit = torch.tensor(VECTOR_LIMIT, dtype=vector.dtype, device=device)
-    vector = vector.clamp(-limit, limit).float()
-    return FeedbackBatch(token=token, vector=vector, arm=arm)
-
-
-class ActOrpaPolicy(PreTrainedPolicy):
+class ActOrpaPolicy(FrozenACTPolicy):
     """ORPA: a_final = a_base + clamp(g(f(feedback), obs, a_base)), and exactly a_base without feedback."""
 
     config_class = ActOrpaConfig
     name = "act_orpa"
 
-    def __init__(self, config: ActOrpaConfig, weights_from_checkpoint: bool = False, dataset_meta=None,
-                 stats_path: str | None = None, **kwargs):
+    def __init__(
+        self,
+        config: ActOrpaConfig,
+        weights_from_checkpoint: bool = False,
+        dataset_meta=None,
+        stats_path: str | None = None,
+        **kwargs,
+    ):
         """dataset_meta (lerobot-train passes the training dataset's): where training cuts its chunks from.
         stats_path: the checkpoint whose preprocessor holds the base's stats, when the base folder may be gone."""
-        super().__init__(config)
-        self.config = config
-        stats = None  # the base's normalization stats, read once
-        if weights_from_checkpoint:
-            self.base = build_act(config.base_config)
-            scale = torch.ones(self.base.config.action_feature.shape[0])
-        else:
-            self.base = load_act(config.base_policy_path, config.base_config)
-            stats = read_base_stats(config.base_policy_path)
-            scale = action_scale(self.base.config, stats)
+        super().__init__(config, weights_from_checkpoint)
         base_cfg = self.base.config
-        self._check_features(base_cfg)
-        if config.n_action_steps is None:
-            config.n_action_steps = base_cfg.n_action_steps
-        if base_cfg.temporal_ensemble_coeff is not None and config.n_action_steps != 1:
-            raise ValueError(
-                f"policy.n_action_steps={config.n_action_steps}, but the base ACT ensembles its chunks "
-                f"(temporal_ensemble_coeff={base_cfg.temporal_ensemble_coeff}) and so acts one step at a time; "
-                "leave policy.n_action_steps unset (or 1)"
-            )
-        if not 0 < config.n_action_steps <= base_cfg.chunk_size:
-            raise ValueError(
-                f"policy.n_action_steps={config.n_action_steps} must be in 1..{base_cfg.chunk_size} "
-                "(the base's chunk_size)"
-            )
+        features = {**(config.input_features or {}), **(config.output_features or {})}
+        if features and ACTION not in features:
+            raise PolicyConfigError("the dataset has no 'action' feature; ORPA trains on reference actions")
         action_dim = base_cfg.action_feature.shape[0]
+        # Stated in joint units; the residual lives in the base's normalized action space (action_scale converts).
         clamp = torch.tensor(config.residual_clamp, dtype=torch.float32).expand(action_dim).clone()
-        # Joint units per normalized unit: the clamp is stated in joint units, the residual lives in the
-        # base's normalized action space.
-        self.register_buffer("action_scale", scale.float())
         self.register_buffer("residual_clamp", clamp)
 
         self.encoder = FeedbackEncoder(
@@ -190,9 +84,12 @@ class ActOrpaPolicy(PreTrainedPolicy):
         self._image_features: list[Tensor] = []
         if self.image_keys:
             self.base.model.backbone.register_forward_hook(self._keep_backbone_features)
-        if dataset_meta is not None and stats is None:  # a checkpoint: its preprocessor holds them
-            stats = read_base_stats(stats_path or config.base_policy_path)
-        self._chunks = None if dataset_meta is None else self._episode_chunks(dataset_meta, stats)
+        self._chunks = None
+        if dataset_meta is not None:  # loaded from a checkpoint, its preprocessor holds the base's stats
+            stats = self.base_stats
+            if stats is None:
+                stats = read_base_stats(stats_path or config.base_policy_path)
+            self._chunks = self._episode_chunks(dataset_meta, stats)
         self._cache = None if self._chunks is None else FrameCache(len(self._chunks))
         self.reset()
 
@@ -221,43 +118,13 @@ class ActOrpaPolicy(PreTrainedPolicy):
 
     @classmethod
     def from_pretrained(cls, pretrained_name_or_path, **kwargs):
-        """The base's weights come from this checkpoint, so the base folder may be gone. Its files are checked
-        first, so a truncated or corrupted one is named."""
-        check_checkpoint(pretrained_name_or_path, CHECKPOINT_FIX)
-        kwargs.setdefault("strict", True)
+        """Training resumed from a checkpoint (dataset_meta given) reads the base's stats from its preprocessor."""
         if kwargs.get("dataset_meta") is not None:
             kwargs.setdefault("stats_path", str(pretrained_name_or_path))
-        return super().from_pretrained(pretrained_name_or_path, weights_from_checkpoint=True, **kwargs)
-
-    def _check_features(self, base_cfg) -> None:
-        """The dataset (or env) must be the robot the base was trained on."""
-        cfg = self.config
-        mine = {**(cfg.input_features or {}), **(cfg.output_features or {})}
-        theirs = {**base_cfg.input_features, **base_cfg.output_features}
-        for key, feature in theirs.items():
-            if key in mine and tuple(mine[key].shape) != tuple(feature.shape):
-                raise ValueError(
-                    f"feature '{key}' has shape {tuple(mine[key].shape)} here but {tuple(feature.shape)} in the "
-                    f"base ACT ({cfg.base_policy_path}); use a dataset of the robot and cameras the base was "
-                    "trained on, or a base trained on this dataset"
-                )
-        if mine and ACTION not in mine:
-            raise ValueError("the dataset has no 'action' feature; ORPA trains on reference actions")
-
-    def train(self, mode: bool = True):
-        """The base stays in eval mode: ACT's dropout and VAE branch must not switch on."""
-        super().train(mode)
-        self.base.eval()
-        return self
-
-    def trainable_named_parameters(self) -> Iterator[tuple[str, nn.Parameter]]:
-        return ((n, p) for n, p in self.named_parameters() if not n.startswith("base."))
-
-    def get_optim_params(self) -> list[nn.Parameter]:
-        return [p for _, p in self.trainable_named_parameters()]
+        return super().from_pretrained(pretrained_name_or_path, **kwargs)
 
     def reset(self):
-        self.base.reset()
+        super().reset()
         self._chunk: Tensor | None = None  # (B, n_action_steps, A) the base's actions, normalized; (B, 1, A) ensembled
         self._context: dict[str, Tensor | list[Tensor] | None] = {}
         self._final: Tensor | None = None
@@ -294,23 +161,14 @@ class ActOrpaPolicy(PreTrainedPolicy):
         residual = self._residual(feedback, base_chunk, context)
         return torch.where(given[:, None, None], base_chunk + residual, base_chunk)
 
-    def _ensure_eval(self) -> None:
-        """lerobot's loops may leave the policy in train mode; a full eval() walk per step costs ms."""
-        if self.training:
-            self.eval()
-
-    @torch.no_grad()
-    def predict_action_chunk(self, batch: dict[str, Tensor]) -> Tensor:
-        self._ensure_eval()
+    def _predict_action_chunk(self, batch: dict[str, Tensor]) -> Tensor:
         chunk, pooled = self._base_chunk(batch)
         feedback = read_feedback(batch, chunk.shape[0], chunk.device)
-        return check_finite_action(self, self._corrected(feedback, chunk, self._context_of(batch, pooled)), batch)
+        return self._finite(self._corrected(feedback, chunk, self._context_of(batch, pooled)), batch)
 
-    @torch.no_grad()
-    def select_action(self, batch: dict[str, Tensor]) -> Tensor:
+    def _select_action(self, batch: dict[str, Tensor]) -> Tensor:
         """ACT's chunk queue; feedback that changes mid-chunk re-corrects the rest of the chunk at once,
         from the chunk's own context, without re-running the base."""
-        self._ensure_eval()
         if self.base.config.temporal_ensemble_coeff is not None:
             return self._ensembled_action(batch)
         if self._chunk is None or self._step >= self.config.n_action_steps:
@@ -322,7 +180,7 @@ class ActOrpaPolicy(PreTrainedPolicy):
         feedback = read_feedback(batch, self._chunk.shape[0], self._chunk.device)
         if not feedback.same_as(self._feedback):
             final = self._corrected(feedback, self._chunk, self._context)[:, : self.config.n_action_steps]
-            self._final = check_finite_action(self, final, batch)  # once per chunk, not once per step
+            self._final = self._finite(final, batch)  # once per chunk, not once per step
             self._feedback = feedback
         action = self._final[:, self._step]
         self._step += 1
@@ -339,7 +197,7 @@ class ActOrpaPolicy(PreTrainedPolicy):
         if feedback.given.any():
             residual = self._residual(feedback, chunk, self._context_of(batch, pooled))[:, 0]
             action = torch.where(feedback.given[:, None], action + residual, action)
-        return check_finite_action(self, action, batch)
+        return self._finite(action, batch)
 
     def base_action(self) -> Tensor:
         """The frozen base's own (normalized) action for the step select_action last returned, before the residual."""
@@ -367,7 +225,7 @@ class ActOrpaPolicy(PreTrainedPolicy):
         if batch[ACTION].dim() == 3:
             perturbed = batch.get(PERTURBED_ACTION) if dataset_mode else None
             if dataset_mode and (perturbed is None or perturbed.dim() != 3 or perturbed.shape[1] < k):
-                raise ValueError(
+                raise BatchError(
                     f"policy.base_chunk_source=dataset with a batch of (B, chunk, A) windows needs "
                     f"'{PERTURBED_ACTION}' as (B, {k}, A) windows too (the base's chunk_size), got "
                     f"{None if perturbed is None else tuple(perturbed.shape)}; window it as `action` is, or use "
@@ -375,7 +233,7 @@ class ActOrpaPolicy(PreTrainedPolicy):
                 )
             return batch[ACTION][:, :k], batch["action_is_pad"][:, :k], None if perturbed is None else perturbed[:, :k]
         if self._chunks is None or "index" not in batch:
-            raise ValueError(
+            raise BatchError(
                 "act_orpa trains on chunks of the dataset's actions: build it with dataset_meta=<the training "
                 "dataset's LeRobotDatasetMetadata> (lerobot-train does) and give batches with their frame `index`, "
                 f"or give `action` as (B, {k}, A) windows with `action_is_pad`"
@@ -396,7 +254,8 @@ class ActOrpaPolicy(PreTrainedPolicy):
                 base_chunk, pooled = self._base_chunk(batch)
             else:
                 base_chunk = None
-                pooled = [self.base.model.backbone(batch[key])["feature_map"].mean(dim=(2, 3)) for key in self.image_keys]
+                backbone = self.base.model.backbone
+                pooled = [backbone(batch[key])["feature_map"].mean(dim=(2, 3)) for key in self.image_keys]
             out = {"pooled": torch.stack(pooled, 1)} if pooled else {}
             return {**out, "chunk": base_chunk} if chunk else out
 

@@ -1,115 +1,27 @@
-"""act_orpa's processors: the base's normalization, and feedback passed through untouched."""
+"""act_orpa's processors: the frozen base's (frozen_processor.py), and in `dataset` mode the recorded perturbed
+action normalized as the base's action."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import torch
-from lerobot.configs.types import FeatureType, PipelineFeatureType, PolicyFeature
-from lerobot.processor import (
-    AddBatchDimensionProcessorStep,
-    DeviceProcessorStep,
-    NormalizerProcessorStep,
-    ObservationProcessorStep,
-    PolicyAction,
-    PolicyProcessorPipeline,
-    ProcessorStepRegistry,
-    RenameObservationsProcessorStep,
-    UnnormalizerProcessorStep,
-)
-from lerobot.processor.factory import make_policy_processor_pipelines
-from lerobot.utils.constants import ACTION
+from lerobot.processor import PolicyAction, PolicyProcessorPipeline
 
-from lerobot_orpa.feedback import FEEDBACK_ARM, FEEDBACK_KEYS, FEEDBACK_TOKEN, PERTURBED_ACTION
-from lerobot_orpa.policies.frozen_base import act_config_from_dict, read_base_stats
-
-
-@ProcessorStepRegistry.register(name="orpa_feedback_batch_processor")
-@dataclass
-class FeedbackBatchStep(ObservationProcessorStep):
-    """Adds the batch dimension to unbatched feedback ((B, 1) indices, (B, 6) vectors) and makes token / arm
-    integer indices.
-
-    lerobot's own batch step only knows state and image keys, and env observations arrive as float. Values
-    that are not numbers (a word, a bool) pass untouched, for the policy to refuse with what to give.
-    """
-
-    def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
-        observation = dict(observation)
-        for key in FEEDBACK_KEYS:
-            if key not in observation or isinstance(observation[key], (str, bytes)):
-                continue
-            try:
-                value = torch.as_tensor(observation[key])
-            except (TypeError, ValueError, RuntimeError):
-                continue
-            if value.dtype == torch.bool or value.is_complex():
-                continue
-            index = key in (FEEDBACK_TOKEN, FEEDBACK_ARM)
-            if value.dim() <= 1:
-                # One index per sample: a frame's () or (1,) and a training batch's (B,) (lerobot collates the
-                # (1,)-shaped feature so) become (B, 1); a frame's (6,) vector becomes (1, 6).
-                value = value.reshape(-1, 1) if index else value.reshape(1, -1)
-            if index and value.dtype != torch.long:
-                # Non-integral (or huge) values are kept as they are so that the policy can reject them.
-                if torch.isfinite(value).all() and (value == value.round()).all() and (value.abs() < 2**31).all():
-                    value = value.long()
-            observation[key] = value
-        return observation
-
-    def transform_features(
-        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
-    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
-        return features
-
-
-def action_normalizer(base_cfg, stats, keys: list[str]) -> NormalizerProcessorStep:
-    """Observation keys holding actions (the perturbed action, the training chunks), normalized exactly as the
-    base's action.
-
-    lerobot's normalizer leaves ACTION-typed keys of the observation alone, so the keys are declared as
-    state-typed features whose mode and stats are the action's.
-    """
-    action_mode = base_cfg.normalization_mapping[FeatureType.ACTION.value]
-    return NormalizerProcessorStep(
-        features={key: PolicyFeature(type=FeatureType.STATE, shape=base_cfg.action_feature.shape) for key in keys},
-        norm_map={FeatureType.STATE.value: action_mode},
-        stats={key: stats[ACTION] for key in keys},
-    )
+from lerobot_orpa.core.feedback import PERTURBED_ACTION
+from lerobot_orpa.policies.act_orpa.configuration_act_orpa import ActOrpaConfig
+from lerobot_orpa.policies.frozen_processor import make_frozen_act_pre_post_processors
 
 
 def make_act_orpa_pre_post_processors(
-    config,
+    config: ActOrpaConfig,
     dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None,
 ) -> tuple[
     PolicyProcessorPipeline[dict[str, Any], dict[str, Any]],
     PolicyProcessorPipeline[PolicyAction, PolicyAction],
 ]:
-    """Rename -> batch -> feedback batch -> device -> normalize with the BASE's stats; unnormalize the action
-    with the base's action stats. `dataset_stats` (the corrective dataset's) are deliberately unused: the
-    frozen base must see inputs scaled as in its own training."""
-    base_cfg = act_config_from_dict(config.base_config)
-    stats = read_base_stats(config.base_policy_path)
-    input_steps = [
-        RenameObservationsProcessorStep(rename_map={}),
-        AddBatchDimensionProcessorStep(),
-        FeedbackBatchStep(),
-        DeviceProcessorStep(device=config.device),
-        NormalizerProcessorStep(
-            features={**base_cfg.input_features, **base_cfg.output_features},
-            norm_map=base_cfg.normalization_mapping,
-            stats=stats,
-        ),
-    ]
-    if config.base_chunk_source == "dataset":
-        input_steps.append(action_normalizer(base_cfg, stats, [PERTURBED_ACTION]))
-    return make_policy_processor_pipelines(
-        input_steps=input_steps,
-        output_steps=[
-            UnnormalizerProcessorStep(
-                features=base_cfg.output_features, norm_map=base_cfg.normalization_mapping, stats=stats
-            ),
-            DeviceProcessorStep(device="cpu"),
-        ],
+    """Normalize with the base's stats (read from config.base_policy_path); `dataset_stats` (the corrective
+    dataset's) are deliberately unused."""
+    return make_frozen_act_pre_post_processors(
+        config, (PERTURBED_ACTION,) if config.base_chunk_source == "dataset" else ()
     )

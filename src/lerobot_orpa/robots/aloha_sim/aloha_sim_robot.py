@@ -10,16 +10,22 @@ from __future__ import annotations
 import logging
 
 import numpy as np
-
 from lerobot.lerobot_types import RobotAction, RobotObservation
 from lerobot.robots.robot import Robot
 from lerobot.utils.constants import OBS_ENV_STATE
 from lerobot.utils.decorators import check_if_already_connected, check_if_not_connected
 
+from lerobot_orpa.core.tasks import ENV_STATE_DIM
+from lerobot_orpa.errors import OrpaError
+
 from .config_aloha_sim import AlohaSimRobotConfig
 from .episodes import ACTION_KEYS, episode_object_pose
 
 logger = logging.getLogger(__name__)
+
+
+class RobotActionError(OrpaError, ValueError):
+    """An action the sim robot cannot execute; the message names the joints and the fix."""
 
 
 class AlohaSimRobot(Robot):
@@ -36,7 +42,7 @@ class AlohaSimRobot(Robot):
 
     @property
     def cameras(self) -> dict[str, tuple[int, int, int]]:
-        return {c: (self.config.camera_height, self.config.camera_width, 3) for c in self.config.cameras}
+        return dict.fromkeys(self.config.cameras, (self.config.camera_height, self.config.camera_width, 3))
 
     @property
     def observation_features(self) -> dict:
@@ -62,7 +68,7 @@ class AlohaSimRobot(Robot):
 
     @check_if_already_connected
     def connect(self, calibrate: bool = True) -> None:
-        from lerobot_orpa.sim import AlohaSim
+        from lerobot_orpa.sim import AlohaSim  # MuJoCo loads when a robot connects, not when lerobot registers it
 
         cfg = self.config
         self._sim = AlohaSim(
@@ -95,10 +101,12 @@ class AlohaSimRobot(Robot):
     def send_action(self, action: RobotAction) -> RobotAction:
         missing = [k for k in ACTION_KEYS if k not in action]
         if missing:
-            raise ValueError(f"aloha_sim action is missing {missing}; send all 14 joint targets {list(ACTION_KEYS)}")
+            raise RobotActionError(
+                f"aloha_sim action is missing {missing}; send all 14 joint targets {list(ACTION_KEYS)}"
+            )
         target = np.array([float(action[k]) for k in ACTION_KEYS])
         if not np.isfinite(target).all():
-            raise ValueError(f"aloha_sim action has non-finite joint targets: {target.tolist()}")
+            raise RobotActionError(f"aloha_sim action has non-finite joint targets: {target.tolist()}")
         self._sim.step(target)
         self.step_index += 1
         if self.config.episode_steps and self.step_index >= self.config.episode_steps:
@@ -111,8 +119,7 @@ class AlohaSimRobot(Robot):
         """observation.environment_state: the true object pose(s) at each get_observation, what a
         state-tier policy perceives. Not a lerobot robot feature (those are motors and cameras), so our
         record / rollout scripts add it to datasets and policy inputs themselves."""
-        dim = 7 if self.config.task == "AlohaTransferCube-v0" else 14
-        return {OBS_ENV_STATE: {"dtype": "float32", "shape": (dim,), "names": None}}
+        return {OBS_ENV_STATE: {"dtype": "float32", "shape": (ENV_STATE_DIM[self.config.task],), "names": None}}
 
     @check_if_not_connected
     def reward(self) -> int:

@@ -6,9 +6,11 @@ from dataclasses import dataclass, field
 
 from lerobot.robots.config import RobotConfig
 
+from lerobot_orpa.core.tasks import EPISODE_STEPS, FPS, TRANSFER_CUBE, check_task
+from lerobot_orpa.errors import ConfigError
+
 # The cameras of gym-aloha's scene MJCF (scene.xml, vx300s_left/right.xml).
 SIM_CAMERAS = ("top", "angle", "front_close", "left_pillar", "right_pillar", "left_wrist", "right_wrist")
-SIM_TASKS = ("AlohaTransferCube-v0", "AlohaInsertion-v0")
 RENDER_QUALITIES = ("fast", "faithful")
 
 
@@ -24,29 +26,28 @@ class AlohaSimRobotConfig(RobotConfig):
         reset lerobot-record / lerobot-teleoperate can trigger, see docs/human_in_the_loop.md); 0 = never.
     """
 
-    task: str = "AlohaTransferCube-v0"
+    task: str = TRANSFER_CUBE
     seed: int = 0
-    fps: int = 50
+    fps: int = FPS
     cameras: list[str] = field(default_factory=lambda: ["top"])
     camera_height: int = 480
     camera_width: int = 640
     render_quality: str = "fast"
-    episode_steps: int = 400
+    episode_steps: int = EPISODE_STEPS
 
     def __post_init__(self):
         # RobotConfig.__post_init__ expects real camera configs; ours are scene camera names.
-        if self.task not in SIM_TASKS:
-            raise ValueError(f"robot.task={self.task!r}; use one of {list(SIM_TASKS)}")
+        check_task(self.task, "robot.task")
         unknown = [c for c in self.cameras if c not in SIM_CAMERAS]
         if unknown:
-            raise ValueError(f"robot.cameras has unknown cameras {unknown}; use names from {list(SIM_CAMERAS)}")
+            raise ConfigError(f"robot.cameras has unknown cameras {unknown}; use names from {list(SIM_CAMERAS)}")
         if len(set(self.cameras)) != len(self.cameras):
-            raise ValueError(f"robot.cameras={self.cameras} repeats a camera; list each once")
+            raise ConfigError(f"robot.cameras={self.cameras} repeats a camera; list each once")
         if self.camera_height <= 0 or self.camera_width <= 0:
-            raise ValueError("robot.camera_height and robot.camera_width must be positive pixel counts")
+            raise ConfigError("robot.camera_height and robot.camera_width must be positive pixel counts")
         if self.render_quality not in RENDER_QUALITIES:
-            raise ValueError(f"robot.render_quality={self.render_quality!r}; use one of {list(RENDER_QUALITIES)}")
-        if self.fps != 50:
-            raise ValueError("robot.fps must be 50: gym-aloha's control step is 20 ms")
+            raise ConfigError(f"robot.render_quality={self.render_quality!r}; use one of {list(RENDER_QUALITIES)}")
+        if self.fps != FPS:
+            raise ConfigError(f"robot.fps must be {FPS}: gym-aloha's control step is 20 ms")
         if self.episode_steps < 0:
-            raise ValueError("robot.episode_steps must be >= 0 (0 = never reset on its own)")
+            raise ConfigError("robot.episode_steps must be >= 0 (0 = never reset on its own)")

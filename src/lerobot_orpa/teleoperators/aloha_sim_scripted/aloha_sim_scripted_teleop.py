@@ -11,7 +11,6 @@ import logging
 from typing import Any
 
 import numpy as np
-
 from lerobot.lerobot_types import RobotAction
 from lerobot.teleoperators.teleoperator import Teleoperator
 from lerobot.utils.decorators import check_if_already_connected, check_if_not_connected
@@ -62,7 +61,7 @@ class AlohaSimScriptedTeleop(Teleoperator):
 
     def reset_episode(self, episode: int | None = None) -> None:
         """Plan the demo of episode `episode` (default: the next one) and rewind to its first step."""
-        from lerobot_orpa.sim import scripted_trajectory
+        from lerobot_orpa.sim import scripted_trajectory  # MuJoCo loads when a demo is planned, not at registration
 
         self.episode = self.episode + 1 if episode is None else int(episode)
         pose = episode_object_pose(self.config.task, self.config.seed, self.episode)

@@ -6,7 +6,8 @@ from dataclasses import dataclass
 
 from lerobot.teleoperators.config import TeleoperatorConfig
 
-from lerobot_orpa.robots.aloha_sim.config_aloha_sim import SIM_TASKS
+from lerobot_orpa.core.tasks import EPISODE_STEPS, TRANSFER_CUBE, check_task
+from lerobot_orpa.errors import ConfigError
 
 
 @TeleoperatorConfig.register_subclass("aloha_sim_scripted")
@@ -16,12 +17,11 @@ class AlohaSimScriptedTeleopConfig(TeleoperatorConfig):
     of the teleop replays the demo planned for episode i's object pose. lerobot-orpa-record copies them
     from the robot; with stock lerobot-record pass the same values to both."""
 
-    task: str = "AlohaTransferCube-v0"
+    task: str = TRANSFER_CUBE
     seed: int = 0
-    episode_steps: int = 400
+    episode_steps: int = EPISODE_STEPS
 
     def __post_init__(self):
-        if self.task not in SIM_TASKS:
-            raise ValueError(f"teleop.task={self.task!r}; use one of {list(SIM_TASKS)}")
+        check_task(self.task, "teleop.task")
         if self.episode_steps < 0:
-            raise ValueError("teleop.episode_steps must be >= 0 (0 = never start the next episode on its own)")
+            raise ConfigError("teleop.episode_steps must be >= 0 (0 = never start the next episode on its own)")

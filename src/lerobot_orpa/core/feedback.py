@@ -13,10 +13,14 @@ from numbers import Integral
 
 import numpy as np
 
+from lerobot_orpa.errors import OrpaError
+
 FEEDBACK_TOKEN = "observation.feedback.token"
 FEEDBACK_VECTOR = "observation.feedback.vector"
 FEEDBACK_ARM = "observation.feedback.arm"
 FEEDBACK_KEYS = (FEEDBACK_TOKEN, FEEDBACK_VECTOR, FEEDBACK_ARM)
+# Each feature's key in the aloha_orpa env's observations, which lerobot-eval's preprocess_observation maps back.
+ENV_KEYS = {FEEDBACK_TOKEN: "feedback.token", FEEDBACK_VECTOR: "feedback.vector", FEEDBACK_ARM: "feedback.arm"}
 # The perturbed ("bad") action chunk of a corrective dataset, read by act_orpa's `dataset` training mode.
 PERTURBED_ACTION = "observation.perturbed_action"
 
@@ -69,12 +73,16 @@ TRANSLATIONS = ("too_left", "too_right", "too_far", "too_close", "too_high", "to
 ROTATIONS = ("too_cw", "too_ccw", "tilted_up", "tilted_down")
 
 
-def rotation_range(magnitude_min: float, magnitude_max: float, rotation_min: float | None,
-                   rotation_max: float | None) -> tuple[float, float]:
+def rotation_range(
+    magnitude_min: float, magnitude_max: float, rotation_min: float | None, rotation_max: float | None
+) -> tuple[float, float]:
     """The radians rotation words are drawn from: their own bounds where given, else the shared (translation)
     range, so one config can mix cm and rad or give one range to all words."""
-    return (magnitude_min if rotation_min is None else rotation_min,
-            magnitude_max if rotation_max is None else rotation_max)
+    return (
+        magnitude_min if rotation_min is None else rotation_min,
+        magnitude_max if rotation_max is None else rotation_max,
+    )
+
 
 # Features to add to LeRobotDataset.create(features=...).
 DATASET_FEATURES = {
@@ -88,7 +96,7 @@ DATASET_FEATURES = {
 }
 
 
-class FeedbackError(ValueError):
+class FeedbackError(OrpaError, ValueError):
     """Feedback that the policy cannot read; the message names the field and the fix."""
 
 

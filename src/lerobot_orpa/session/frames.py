@@ -13,7 +13,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from lerobot_orpa.feedback import DATASET_FEATURES, Feedback
+from lerobot_orpa.core.feedback import DATASET_FEATURES, Feedback
+from lerobot_orpa.errors import ConfigError
 
 
 def session_features(features: dict, robot) -> dict:
@@ -21,7 +22,7 @@ def session_features(features: dict, robot) -> dict:
     ours = {**DATASET_FEATURES, **getattr(robot, "environment_features", {})}
     clash = [k for k in ours if k in features]
     if clash:
-        raise ValueError(f"the robot's features already contain {clash}; rename them (--rename_map) first")
+        raise ConfigError(f"the robot's features already contain {clash}; rename them (--rename_map) first")
     return {**features, **ours}
 
 

@@ -18,9 +18,9 @@ import torch
 from lerobot.rollout.inference import InferenceEngine
 from lerobot.utils.constants import OBS_ENV_STATE
 
-from lerobot_orpa.feedback import NO_FEEDBACK, Feedback
-
-from .device import FeedbackDevice
+from lerobot_orpa.core.feedback import NO_FEEDBACK, Feedback
+from lerobot_orpa.devices.device import FeedbackDevice
+from lerobot_orpa.errors import ConfigError
 
 logger = logging.getLogger(__name__)
 
@@ -39,7 +39,7 @@ class FeedbackInference(InferenceEngine):
         self._episode = getattr(robot, "episode", 0)
         self._needs_env_state = OBS_ENV_STATE in policy_inputs
         if self._needs_env_state and OBS_ENV_STATE not in getattr(robot, "environment_features", {}):
-            raise ValueError(
+            raise ConfigError(
                 f"the policy reads {OBS_ENV_STATE}, which robot '{robot.name}' does not provide; "
                 "use a policy trained without it (images / joint state only)"
             )
@@ -84,7 +84,10 @@ class FeedbackInference(InferenceEngine):
             self.latencies.append({"step": self.step, "token": feedback.token, "missed_steps": missed, "ms": delay_ms})
             logger.info(
                 "operator feedback %s acted on at step %d: %d actions missed it, %.1f ms after it arrived",
-                feedback.token, self.step, missed, delay_ms,
+                feedback.token,
+                self.step,
+                missed,
+                delay_ms,
             )
         self._last_action_at = now
         self.step += 1

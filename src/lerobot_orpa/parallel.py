@@ -44,8 +44,7 @@ class _SpawnContextWithoutMain(multiprocessing.context.SpawnContext):
     Process = _SpawnWithoutMain
 
 
-def ordered_map(fn: Callable, items: Iterable, num_workers: int, ahead: int = 2,
-                import_main: bool = True) -> Iterator:
+def ordered_map(fn: Callable, items: Iterable, num_workers: int, ahead: int = 2, import_main: bool = True) -> Iterator:
     """At most `ahead` per worker in flight (which also bounds what waits in memory or on scratch disk for
     the writer), so a consumer that stops early (enough demos, an error) waits only for those, and no worker
     is killed: a SIGTERMed multiprocessing.Pool can hang in its handler threads (seen here:
@@ -58,7 +57,8 @@ def ordered_map(fn: Callable, items: Iterable, num_workers: int, ahead: int = 2,
     spawn = multiprocessing.get_context("spawn") if import_main else _SpawnContextWithoutMain()
     with cf.ProcessPoolExecutor(num_workers, spawn, initializer=_die_with_parent, initargs=(os.getpid(),)) as pool:
         items = iter(items)
-        pending: deque = deque(pool.submit(fn, item) for _, item in zip(range(ahead * num_workers), items))
+        first = zip(range(ahead * num_workers), items, strict=False)  # at most that many of an endless input
+        pending: deque = deque(pool.submit(fn, item) for _, item in first)
         try:
             while pending:
                 yield pending.popleft().result()

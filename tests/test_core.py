@@ -1,0 +1,104 @@
+"""The domain core: numpy alone, one fault type, rotations with MuJoCo's and mink's own bits."""
+
+import subprocess
+import sys
+
+import mink
+import mujoco
+import numpy as np
+import pytest
+
+from lerobot_orpa.core import INSERTION, TRANSFER_CUBE, Fault, FaultError, rotation
+from lerobot_orpa.core.feedback import DIRECTIONS, ROTATIONS
+from lerobot_orpa.core.tasks import SAMPLING_RANGES, TaskError, object_slice, phase_step, sample_object_pose
+from lerobot_orpa.errors import ConfigError, OrpaError
+
+
+def test_importing_the_core_loads_neither_lerobot_torch_mujoco_nor_gym_aloha():
+    code = (
+        "import sys, lerobot_orpa.core, lerobot_orpa.core.feedback, lerobot_orpa.core.fault\n"
+        "heavy = {'torch', 'lerobot', 'mujoco', 'mink', 'gym_aloha', 'dm_control', 'gymnasium'}\n"
+        "print(sorted(heavy & {m.split('.')[0] for m in sys.modules}))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
+
+
+def test_rotations_have_mujocos_and_minks_bits():
+    rng = np.random.default_rng(0)
+    for i in range(500):
+        a, b = rng.normal(size=4), rng.normal(size=4)
+        expected = np.zeros(4)
+        mujoco.mju_mulQuat(expected, a, b)
+        assert np.array_equal(rotation.quat_mul(a, b), expected)
+        rpy = rng.uniform(-np.pi, np.pi, 3) * (i % 4 != 0)  # every fourth: no turn at all
+        assert np.array_equal(rotation.from_rpy(*rpy), mink.SO3.from_rpy_radians(*rpy).wxyz)
+        q = a / np.linalg.norm(a)
+        matrix = np.zeros(9)
+        mujoco.mju_quat2Mat(matrix, q)
+        assert np.array_equal(rotation.to_matrix(q), matrix.reshape(3, 3))
+        axis, angle = np.eye(3)[i % 3], float(rpy[0])
+        expected = np.zeros(4)
+        mujoco.mju_axisAngle2Quat(expected, axis, angle)
+        assert np.array_equal(rotation.axis_angle(axis, angle), expected)
+
+
+def test_a_fault_is_its_words_direction_times_its_size_and_says_its_word():
+    fault = Fault("too_left", 0.02, "right")
+    np.testing.assert_array_equal(fault.offset, [-0.02, 0, 0, 0, 0, 0])
+    feedback = fault.feedback()
+    assert (feedback.token, feedback.arm, fault.unit) == ("too_left", 2, "m")
+    np.testing.assert_allclose(feedback.vector, fault.offset)
+    assert Fault("too_cw", 0.1, "left").unit == "rad"
+    good = Fault("good", 0.0, "both")
+    assert good.good and not good.offset.any() and good.feedback().token == "good"
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"word": "too_sideways", "size": 0.02, "arm": "left"}, "fault word 'too_sideways'"),
+        ({"word": "too_left", "size": float("nan"), "arm": "left"}, "fault size nan"),
+        ({"word": "too_left", "size": -0.01, "arm": "left"}, "fault size -0.01"),
+        ({"word": "too_left", "size": 0.02, "arm": "both"}, "fault arm 'both'"),
+        ({"word": "good", "size": 0.0, "arm": "left"}, "fault arm 'left' for word 'good'"),
+    ],
+)
+def test_a_fault_that_cannot_be_applied_names_the_field(kwargs, match):
+    with pytest.raises(FaultError, match=match):
+        Fault(**kwargs)
+    assert issubclass(FaultError, OrpaError) and issubclass(FaultError, ValueError)
+
+
+@pytest.mark.parametrize(("task", "arm"), [(TRANSFER_CUBE, "left"), (INSERTION, "left"), (INSERTION, "right")])
+@pytest.mark.parametrize("word", ["too_far", "too_ccw"])
+def test_displacing_moves_the_arms_object_only_and_one_row_equals_a_sequences_row(task, arm, word):
+    pose = sample_object_pose(task, np.random.default_rng(3))
+    fault = Fault(word, 0.3 if word in ROTATIONS else 0.02, arm)
+    moved = fault.displace(pose, task)
+    s = object_slice(task, arm)
+    untouched = np.ones(len(pose), bool)
+    untouched[s] = False
+    np.testing.assert_array_equal(moved[untouched], pose[untouched])
+    np.testing.assert_allclose(moved[s][:3], pose[s][:3] + fault.offset[:3])
+    expected = rotation.rotate(pose[s][3:], fault.offset[3:])
+    np.testing.assert_array_equal(moved[s][3:], expected)
+    np.testing.assert_array_equal(fault.displace(np.stack([pose, pose]), task)[1], moved)
+
+
+def test_beyond_range_puts_the_object_past_the_sampling_edge_the_word_points_to():
+    pose = sample_object_pose(INSERTION, np.random.default_rng(0))
+    (x_lo, _), (_, y_hi), _ = SAMPLING_RANGES["socket"]
+    assert Fault("too_left", 0.03, "left").beyond_range(pose, INSERTION)[7] == pytest.approx(x_lo - 0.03)
+    assert Fault("too_far", 0.03, "left").beyond_range(pose, INSERTION)[8] == pytest.approx(y_hi + 0.03)
+    turned = Fault("too_ccw", 0.2, "right").beyond_range(pose, INSERTION)
+    np.testing.assert_allclose(turned[3:7], rotation.axis_angle((0, 0, 1), 0.2))
+    assert set(DIRECTIONS) >= {"too_left", "too_far", "too_ccw"}
+
+
+def test_phases_and_tasks_refuse_unknown_names_with_the_flag():
+    assert phase_step(TRANSFER_CUBE, "start") == 0 and phase_step(INSERTION, "insert") == 270
+    with pytest.raises(TaskError, match="unknown --start_phase='wave'"):
+        phase_step(TRANSFER_CUBE, "wave")
+    with pytest.raises(ConfigError, match="--task='AlohaJuggle-v0' is an unknown task"):
+        sample_object_pose("AlohaJuggle-v0", np.random.default_rng(0))
