@@ -40,6 +40,7 @@ from lerobot_orpa.errors import ConfigError
 from lerobot_orpa.kinematics import AlohaKinematics
 from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES
 from lerobot_orpa.policies.act_ik.make_checkpoint import MakeCheckpointConfig, make_checkpoint
+from lerobot_orpa.policies.act_olaf import make_checkpoint as olaf
 from lerobot_orpa.policies.act_orpa.configuration_act_orpa import ActOrpaConfig
 from lerobot_orpa.policies.act_orpa.modeling_act_orpa import ActOrpaPolicy
 from lerobot_orpa.policies.act_orpa.processor_act_orpa import make_act_orpa_pre_post_processors
@@ -68,7 +69,8 @@ def make_orpa(base: Path, out: Path, mode: str) -> Path:
 
 @pytest.fixture(scope="module")
 def checkpoints(tmp_path_factory) -> dict[str, dict[str, str]]:
-    """Per task: every method's tiny checkpoint (ACT chunk 10; act_orpa; act_ik via its make_checkpoint)."""
+    """Per task: every method's tiny checkpoint (ACT chunk 10; act_orpa; act_ik and act_olaf via their
+    make_checkpoint)."""
     root = tmp_path_factory.mktemp("ckpt")
     out = {}
     for task, env_dim in TASKS.items():
@@ -81,6 +83,7 @@ def checkpoints(tmp_path_factory) -> dict[str, dict[str, str]]:
             ck[key] = make_checkpoint(
                 MakeCheckpointConfig(base=str(act), out=str(d / key), feedback_mode=METHODS[key].feedback)
             )
+        ck["olaf"] = olaf.make_checkpoint(olaf.MakeCheckpointConfig(base=str(act), out=str(d / "olaf")))
         out[task] = {k: str(v) for k, v in ck.items()}
     return out
 

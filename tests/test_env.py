@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 import textwrap
@@ -16,13 +17,15 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import lerobot_policy_act_orpa  # noqa: F401  (registers the env)
-from lerobot_orpa.core.feedback import DIRECTIONS, ROTATIONS, TOKEN_ID, TRANSLATIONS
+from lerobot_orpa.core.feedback import ARM_ID, DIRECTIONS, ROTATIONS, TOKEN_ID, TRANSLATIONS
 from lerobot_orpa.core.tasks import SAMPLING_RANGES
 from lerobot_orpa.envs import AlohaOrpaEnv
 from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
 from lerobot_orpa.envs.failure import FailureConfig, draw_episode
-from lerobot_orpa.envs.operator import OperatorConfig, pose_error
+from lerobot_orpa.envs.operator import OperatorConfig, SimulatedOperator, pose_error
+from lerobot_orpa.envs.phrases import ASK, DESCRIBE, HEDGE_FIT, HEDGES, NUMBER_WORDS, UNITS, hedge_size, say
 from lerobot_orpa.errors import OrpaError
+from lerobot_orpa.language import parse_feedback
 from lerobot_orpa.sim import scripted_trajectory
 
 TRANSFER, INSERTION = "AlohaTransferCube-v0", "AlohaInsertion-v0"
@@ -266,6 +269,182 @@ def test_continuous_operator_gives_the_word_with_its_size_or_the_whole_error(vec
         OperatorConfig(vector="loud")
 
 
+def _spoken(seed: int, n: int):
+    """n phrases for random (word or `good`, size, arm), from one seeded rng: [(word, size, arm, Phrase)]."""
+    rng = np.random.default_rng(seed)
+    words = [*DIRECTIONS, "good"]
+    said = []
+    for _ in range(n):
+        word, arm = words[int(rng.integers(len(words)))], ("left", "right")[int(rng.integers(2))]
+        size = float(rng.uniform(0.05, 0.6) if word in ROTATIONS else rng.uniform(0.005, 0.06))
+        said.append((word, size, arm, say(word, size, arm, rng)))
+    return said
+
+
+def _opposite(word: str) -> str:
+    return next(w for w, d in DIRECTIONS.items() if (d == -DIRECTIONS[word]).all())
+
+
+def test_language_phrases_are_seeded_and_varied():
+    """Same rng, same phrases; another seed, others. They describe and ask, name the arm or not, give sizes in
+    digits and number words in cm, mm, inches and degrees, hedge, and praise."""
+    texts = [p.text for *_, p in _spoken(0, 1500)]
+    assert texts == [p.text for *_, p in _spoken(0, 1500)]
+    assert texts != [p.text for *_, p in _spoken(1, 1500)]
+    assert len(set(texts)) > 1000
+    joined = "\n".join(texts)
+    for piece in (
+        "too far left",
+        "move right",
+        "left arm",
+        "right gripper",
+        " cm",
+        " mm",
+        " inch",
+        " degrees",
+        "two ",
+        "a bit",
+        "slightly",
+        "a lot",
+        "perfect",
+        "looks good",
+        "that's it",
+        ", about ",
+    ):
+        assert piece in joined, piece
+
+
+def test_each_phrase_means_the_word_size_and_arm_the_operator_saw():
+    """The generator's bookkeeping: the intent is the word; the arm when the text names it, else 0; the size said
+    (a number and unit in the text) as the vector along the word, within half a rounding step of what was seen,
+    or a hedge's size, within HEDGE_FIT of it unless beyond all hedges; zeros without either. A description
+    names the error's direction, a request the opposite one."""
+    for word, size, arm, phrase in _spoken(2, 3000):
+        intent, text = phrase.intent, phrase.text
+        assert intent.token == word, text
+        named = re.search(r"\b(left|right) (arm|gripper|hand)\b", text)
+        assert intent.arm == (ARM_ID[arm] if named else 0) and (not named or named[1] == arm), text
+        hedges = {level: [h for (_, lv), hs in HEDGES.items() if lv == level for h in hs] for _, level in HEDGES}
+        plain = text.replace("too much", "too")  # "tilted up too much" is no hedge
+        found = {level for level, hs in hedges.items() if any(re.search(rf"\b{h}\b", plain) for h in hs)}
+        assert phrase.hedge in found if phrase.hedge else not found, text
+        if phrase.hedge is not None:
+            meant = hedge_size(word, phrase.hedge)
+            np.testing.assert_allclose(intent.vector, DIRECTIONS[word] * meant, rtol=1e-6, err_msg=text)
+            sizes = [hedge_size(word, level) for level in ("tiny", "small", "large")]
+            assert 1 / HEDGE_FIT <= size / meant <= HEDGE_FIT or not min(sizes) < size < max(sizes), text
+        if phrase.said is None:
+            assert not re.search(r"\d|\b(cm|mm|inch|inches|deg|degrees?)\b", text), text
+            if phrase.hedge is None:
+                np.testing.assert_array_equal(intent.vector, np.zeros(6), err_msg=text)
+            continue
+        assert phrase.hedge is None, text
+        value, unit = phrase.said
+        one, spellings, steps = UNITS[unit]
+        number = rf"({value:g}|{NUMBER_WORDS[int(value)]})" if value == int(value) and value <= 20 else f"{value:g}"
+        units = "|".join(re.escape(s) for pair in spellings for s in pair)
+        assert re.search(rf"\b{number} ({units})\b", text), text
+        np.testing.assert_allclose(intent.vector, DIRECTIONS[word] * value * one, rtol=1e-6, err_msg=text)
+        assert abs(value * one - size) <= max(steps) * one / 2 + 1e-9, text
+    keys = {
+        "too_left": r"\bleft\b",
+        "too_right": r"\bright\b",
+        "too_far": r"far|away|further",
+        "too_close": r"close|near|toward",
+        "too_high": r"high|\bup\b|raise",
+        "too_low": r"low|down",
+        "too_cw": r"(?<!counter)(?<!counter-)(?<!anti)clockwise",
+        "too_ccw": r"counter-?clockwise|anticlockwise",
+        "tilted_up": r"\bup\b",
+        "tilted_down": r"\bdown\b",
+    }
+    for word in DIRECTIONS:
+        for text in DESCRIBE[word]:
+            assert re.search(keys[word], text) and not re.search(keys[_opposite(word)], text), (word, text)
+        for text in ASK[word]:
+            assert re.search(keys[_opposite(word)], text) and not re.search(keys[word], text), (word, text)
+
+
+def _language_operator(noise_std=0.0, seed=0):
+    reference = np.tile([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0], (100, 1))
+    op = SimulatedOperator(OperatorConfig(mode="language", lead_steps=40, sight_steps=5, noise_std=noise_std))
+    op.reset("left", reference, 99, np.random.default_rng(seed))
+    return op, reference[0, 3:]
+
+
+def test_language_operator_gives_the_policy_the_parsers_reading_of_its_phrase():
+    """What reaches the policy is parse_feedback(phrase), whatever the parser makes of it; the operator's own
+    intent is the word it saw, with the arm and size as phrased."""
+    for seed in range(20):
+        op, quat = _language_operator(seed=seed)
+        for t in range(1, 8):
+            fb = op.observe(t, np.array([-0.025, 0.0, 0.0]), quat)
+            assert (op.phrase is None) == (t < 5) and (fb.token == "none") == (t < 5 or not fb.understood)
+        parsed = parse_feedback(op.phrase.text)
+        assert fb.as_json() == parsed.as_json() and fb is op.feedback
+        assert op.intent == op.phrase.intent and op.intent.token == "too_left" and op.intent.arm in (0, 1)
+
+
+def test_language_mode_draws_the_noise_as_the_other_modes():
+    """The phrase has a stream of its own: the noisy word and size seen are continuous mode's, and the episode
+    rng has been drawn from exactly as much."""
+    for seed in range(10):
+        op, quat = _language_operator(noise_std=0.01, seed=seed)
+        reference = np.tile([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0], (100, 1))
+        cont = SimulatedOperator(OperatorConfig(mode="continuous", lead_steps=40, sight_steps=5, noise_std=0.01))
+        cont.reset("left", reference, 99, np.random.default_rng(seed))
+        for t in range(1, 8):
+            op.observe(t, np.array([-0.025, 0.0, 0.0]), quat)
+            cont.observe(t, np.array([-0.025, 0.0, 0.0]), quat)
+        assert op._rng.bit_generator.state == cont._rng.bit_generator.state
+        assert op.intent.token == cont.feedback.token, seed
+        if op.phrase.said is not None:
+            value, unit = op.phrase.said
+            one, _, steps = UNITS[unit]
+            seen = float(cont.feedback.vector @ DIRECTIONS[cont.feedback.token])
+            assert abs(value * one - seen) <= max(steps) * one / 2 + 1e-6, (op.phrase.text, seen)
+    with pytest.raises(OrpaError, match="env.operator.vector='full' with env.operator.mode=language"):
+        OperatorConfig(mode="language", vector="full")
+
+
+def test_language_env_puts_the_phrase_and_its_reading_in_info():
+    env = make("action_offset", directions=["too_high"], arm="right", operator=OperatorConfig(mode="language"))
+    _, info = env.reset(seed=0)
+    assert info["feedback_text"] == "" and info["feedback_parse"] == {}
+    actions = scripted_trajectory(env.task, env.episode.object_pose)
+    for a in actions[: env.operator.judge_step]:
+        obs, _, _, _, info = env.step(a)
+    parsed = parse_feedback(info["feedback_text"])
+    assert info["feedback_text"] and info["feedback_parse"] == parsed.as_json()
+    assert env.operator.intent.token == "too_high" and info["feedback_token"] == TOKEN_ID[parsed.token]
+    np.testing.assert_array_equal(obs["feedback.vector"], parsed.vector)
+    assert int(obs["feedback.arm"][0]) == parsed.arm
+    assert "failure_direction" in info and "n_feedback" in info
+
+
+@pytest.mark.skipif(
+    not parse_feedback("move left").understood, reason="the placeholder parser knows only the vocabulary's words"
+)
+def test_the_parser_reads_the_operators_phrases_as_meant():
+    """The grammar against the generator: at least 95% of the phrases parse to what the operator meant."""
+    said = _spoken(3, 3000)
+    wrong = []
+    for *_, phrase in said:
+        parsed = parse_feedback(phrase.text)
+        meant = phrase.intent
+        same = (parsed.token, parsed.arm) == (meant.token, meant.arm) and np.allclose(
+            parsed.vector, meant.vector, rtol=1e-5, atol=1e-7
+        )
+        if not same:
+            wrong.append(
+                f"{phrase.text!r}: meant {meant.token} arm {meant.arm} {meant.vector.tolist()}, "
+                f"read {parsed.token} arm {parsed.arm} {parsed.vector.tolist()} ({parsed.reason})"
+            )
+    share = 1 - len(wrong) / len(said)
+    print(f"agreement {share:.4f} ({len(said) - len(wrong)}/{len(said)})", *wrong[:100], sep="\n")
+    assert share >= 0.95
+
+
 def test_a_physics_blow_up_ends_the_episode_as_a_failure():
     """MuJoCo's PhysicsError ends that episode (a failure, on its last valid observation), not the run."""
     env = make(
@@ -394,6 +573,81 @@ def test_feedback_reaches_select_action_through_lerobot_eval(act_ik_checkpoint, 
     for e in range(2):
         assert (tokens[first[e] :, e] == spoken[e]).all() and (tokens[: first[e], e] == 0).all()
     assert np.array(batches[-1]["observation.feedback.vector"]).shape == (2, 6)
+
+
+SAID_SPY = textwrap.dedent(
+    """
+    import json, sys
+    import lerobot_orpa.envs.aloha_orpa as e
+    import lerobot_orpa.policies.act_ik.modeling_act_ik as m
+    from lerobot_orpa.sim import scripted_trajectory
+    batches, said = open(sys.argv.pop(1), "w"), open(sys.argv.pop(1), "w")
+    select, step = m.ActIkPolicy.select_action, e.AlohaOrpaGymEnv.step
+    def spy(self, batch):
+        batches.write(json.dumps({k: batch[k].tolist() for k in batch if "feedback" in k}) + "\\n")
+        return select(self, batch)
+    def spy_step(self, action):  # the episode's scripted demo runs instead, so the operator sees the fault alone
+        if self._t == 0:
+            self.demo = scripted_trajectory(self.task, self.episode.object_pose)
+        out = step(self, self.demo[self._t])
+        said.write(json.dumps({"seed": self._seed, "t": self._t, "text": out[4]["feedback_text"]}) + "\\n")
+        return out
+    m.ActIkPolicy.select_action, e.AlohaOrpaGymEnv.step = spy, spy_step
+    from lerobot.scripts.lerobot_eval import main
+    main()
+    """
+)
+
+
+@pytest.mark.slow
+def test_the_parsed_phrase_reaches_select_action_through_lerobot_eval(act_ik_checkpoint, tmp_path):
+    """--env.operator.mode=language: at every step the batch's feedback is parse_feedback of the phrase the env
+    said. The envs run their scripted demos under the fault (the spy's env step), and failure seed 100 has the
+    first one say "too left", which any parser reads, the second "move to the right by 1 inch"."""
+    spy, batches_log, said_log = tmp_path / "spy.py", tmp_path / "batches.jsonl", tmp_path / "said.jsonl"
+    spy.write_text(SAID_SPY)
+    cmd = [
+        sys.executable,
+        str(spy),
+        str(batches_log),
+        str(said_log),
+        f"--policy.path={act_ik_checkpoint}",
+        "--policy.device=cpu",
+        "--env.type=aloha_orpa",
+        f"--env.task={TRANSFER}",
+        "--env.failure.condition=action_offset",
+        "--env.failure.directions=[too_left]",
+        "--env.failure.magnitude_min=0.02",
+        "--env.failure.magnitude_max=0.03",
+        "--env.failure.arm=right",
+        "--env.failure.seed=100",
+        "--env.operator.mode=language",
+        "--env.episode_length=60",
+        "--env.observation_height=32",
+        "--env.observation_width=48",
+        "--eval.n_episodes=2",
+        "--eval.batch_size=2",
+        "--eval.use_async_envs=false",
+        "--seed=1000",
+        f"--output_dir={tmp_path / 'eval'}",
+    ]
+    env = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl"}
+    result = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=900)
+    assert result.returncode == 0, result.stderr[-3000:]
+    batches = [json.loads(line) for line in batches_log.read_text().splitlines()]
+    said = [json.loads(line) for line in said_log.read_text().splitlines()]
+    texts = {seed: [s["text"] for s in said if s["seed"] == seed] for seed in (1000, 1001)}
+    assert len(batches) == 60 and [len(t) for t in texts.values()] == [60, 60]
+    assert (texts[1000][-1], texts[1001][-1]) == ("too left", "move to the right by 1 inch")
+    for k in range(1, 60):  # the batch before step k+1 holds the observation after step k
+        for e, seed in enumerate((1000, 1001)):
+            text = texts[seed][k - 1]
+            meant = parse_feedback(text) if text else None
+            assert batches[k]["observation.feedback.token"][e] == [TOKEN_ID[meant.token] if meant else 0], (k, text)
+            if meant:
+                assert batches[k]["observation.feedback.arm"][e] == [meant.arm]
+                np.testing.assert_array_equal(batches[k]["observation.feedback.vector"][e], meant.vector)
+    assert batches[-1]["observation.feedback.token"][0] == [TOKEN_ID["too_left"]]
 
 
 @pytest.mark.parametrize("name", ["transfer_action_offset.json", "insertion_perception_offset.json"])

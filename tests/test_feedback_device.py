@@ -12,10 +12,15 @@ import pytest
 
 from lerobot_orpa.core.feedback import DIRECTIONS, NO_FEEDBACK, VOCAB
 from lerobot_orpa.devices import (
+    ARM_KEYS,
+    CLEAR_KEYS,
+    HELP,
     KEYMAP,
     RECORDING_KEYS,
+    SENTENCE_KEY,
     EventError,
     FeedbackDevice,
+    KeyboardFeedbackDevice,
     KeyFeedback,
     MagnitudeSteps,
     ScriptedFeedbackDeviceConfig,
@@ -27,6 +32,7 @@ from lerobot_orpa.devices.events import EventsFileError
 from lerobot_orpa.devices.scripted import ScriptedFeedbackDevice
 from lerobot_orpa.devices.socket_device import SocketFeedbackDevice
 from lerobot_orpa.errors import ConfigError
+from lerobot_orpa.language import parse_feedback
 
 STEPS = MagnitudeSteps(translation_step=0.01, rotation_step=0.05, max_steps=4, shift_steps=3)
 
@@ -305,3 +311,140 @@ def test_a_failing_device_logs_once_and_answers_none_from_then_on(caplog):
     assert tokens == ["none", "too_low", "too_low", "too_low"] + ["none"] * 4
     assert device.failed
     assert caplog.text.count("operator feedback device failed (OSError: input/output error)") == 1
+
+
+# Sentences: the tests hold for any grammar behind lerobot_orpa.language.parse_feedback, as long as it reads the
+# vocabulary's own words ("too left", "good") and not "gibberish".
+
+
+NAMED_KEYS = {"enter", "esc", "backspace", "space", "right"}
+
+
+def type_keys(device: KeyboardFeedbackDevice, *keys: str) -> None:
+    """Feed keys as lerobot's listeners name them: a named key as it is, other strings character by character."""
+    for key in keys:
+        for name in [key] if key in NAMED_KEYS else key:
+            device.key("space" if name == " " else name)
+
+
+def test_the_sentence_key_is_free_and_in_the_help():
+    assert SENTENCE_KEY not in KEYMAP and SENTENCE_KEY not in RECORDING_KEYS
+    assert SENTENCE_KEY not in CLEAR_KEYS and SENTENCE_KEY not in ARM_KEYS
+    assert f"{SENTENCE_KEY} type a sentence (Enter sends it, Esc cancels)" in HELP
+
+
+def test_a_typed_sentence_takes_effect_at_the_next_poll_and_is_said_once(capsys):
+    events = {"exit_early": False, "rerecord_episode": False, "stop_recording": False}
+    device = KeyboardFeedbackDevice(STEPS, events)
+    device.start_episode(0)
+    assert device.poll(0) is NO_FEEDBACK
+    type_keys(device, "t", "too", "space", "lefx", "backspace", "t")
+    assert device.line == "too left"
+    assert device.poll(1) is NO_FEEDBACK and device.said == []  # not sent yet
+    type_keys(device, "enter")
+    feedback = device.poll(2)
+    assert feedback.token == parse_feedback("too left").token == "too_left"
+    assert device.said == ["too left"]
+    assert device.poll(3) is feedback and device.said == []  # in force, but said at step 2 only
+    assert device.line is None
+    assert capsys.readouterr().out == "say> too lefx\b \bt\n"  # echoed, as the terminal reader does not
+    assert not any(events.values())  # the t, o, e, l of the sentence are not lerobot's keys
+
+
+def test_keys_inside_a_sentence_are_text_and_esc_cancels_it():
+    events = {"exit_early": False, "rerecord_episode": False, "stop_recording": False}
+    device = KeyboardFeedbackDevice(STEPS, events)
+    device.start_episode(0)
+    type_keys(device, "a")  # too_left, one step
+    type_keys(device, "T", "next quit", "right", "esc")  # Shift+t opens a line too; arrows are not text
+    assert not any(events.values())
+    assert device.line is None
+    feedback = device.poll(0)
+    assert feedback.token == "too_left" and device.said == []
+    np.testing.assert_allclose(feedback.vector, DIRECTIONS["too_left"] * 0.01)
+    type_keys(device, "t", "enter")  # an empty line says nothing
+    assert device.poll(1) is feedback and device.said == []
+    type_keys(device, "q")  # the line is closed: q is lerobot's stop key again
+    assert events["stop_recording"]
+
+
+def test_a_sentence_not_understood_changes_nothing_is_said_and_logged_with_its_reason(caplog):
+    parsed = parse_feedback("gibberish")
+    assert not parsed.understood
+    device = KeyboardFeedbackDevice(STEPS)
+    device.start_episode(0)
+    type_keys(device, "h")
+    before = device.poll(0)
+    with caplog.at_level(logging.WARNING):
+        type_keys(device, "t", "gibberish", "enter")
+    assert device.poll(1) is before and device.said == ["gibberish"]
+    assert f"did not understand 'gibberish' ({parsed.reason})" in caplog.text
+    type_keys(device, "h")  # the key state went on untouched: a repeat grows the word
+    np.testing.assert_allclose(device.poll(2).vector, DIRECTIONS["too_high"] * 0.02)
+
+
+def test_scripted_text_events_are_parsed_when_read_and_recorded_as_said():
+    events = parse_events(
+        "\n".join(
+            [
+                '{"step": 2, "text": "gibberish"}',
+                '{"step": 4, "text": "good"}',
+                '{"episode": 1, "t": 0, "text": "too left"}',
+            ]
+        ),
+        "events.jsonl",
+        STEPS,
+    )
+    assert [e.sentence.text for e in events] == ["gibberish", "good", "too left"]
+    assert events[0].sentence.understood is False and events[1].sentence.token == parse_feedback("good").token
+    device = ScriptedFeedbackDevice(events=events, steps=STEPS)
+    device.start_episode(0)
+    seen = []
+    for step in range(6):
+        seen.append((device.poll(step).token, device.said))
+    assert seen == [
+        ("none", []),
+        ("none", []),
+        ("none", ["gibberish"]),  # not understood: nothing changed, still said
+        ("none", []),
+        ("good", ["good"]),
+        ("good", []),
+    ]
+    device.start_episode(1)
+    assert (device.poll(0).token, device.said) == (parse_feedback("too left").token, ["too left"])
+
+
+@pytest.mark.parametrize(
+    ("line", "message"),
+    [
+        ('{"step": 1, "text": "good", "token": "good"}', "give exactly one of `key`"),
+        ('{"step": 1, "text": "good", "key": "g"}', "give exactly one of `key`"),
+        ('{"step": 1, "text": "too left", "magnitude": 0.02}', "a `text` event is a sentence and takes no"),
+        ('{"step": 1, "text": "too left", "arm": "left"}', "takes no ['arm']"),
+        ('{"step": 1, "text": 3}', "`text` must be what the person said"),
+        ('{"step": 1, "text": "  "}', "`text` must be what the person said"),
+        ('{"step": 1, "key": "t"}', "key 't' opens a sentence on the keyboard only; send the sentence as a `text`"),
+    ],
+)
+def test_bad_text_events_name_the_line_and_the_fix(line, message):
+    with pytest.raises(EventError) as error:
+        parse_events(line, "events.jsonl", STEPS)
+    assert str(error.value).startswith("events.jsonl:1: ") and message in str(error.value)
+
+
+def test_socket_clients_send_sentences():
+    device = make_feedback_device(SocketFeedbackDeviceConfig(port=0))
+    device.connect()
+    try:
+        with socket.create_connection(("127.0.0.1", device.port)) as client:
+            client.sendall(b'{"text": "gibberish"}\n{"text": "good"}\n')
+            said = []
+            deadline = time.monotonic() + 5.0
+            while time.monotonic() < deadline and device.poll(0).token != "good":
+                said += device.said
+                time.sleep(0.01)
+            said += device.said
+        assert said == ["gibberish", "good"]  # each said once, in order, at the poll it took effect at
+        assert not device.failed
+    finally:
+        device.disconnect()

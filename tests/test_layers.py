@@ -8,7 +8,7 @@ import lerobot_orpa
 
 FLOORS = [
     {"errors", "core", "shard", "parallel"},
-    {"sim", "kinematics", "devices"},
+    {"sim", "kinematics", "devices", "language"},
     {"data", "envs", "robots", "teleoperators", "policies"},
     {"session", "benchmark"},
     {"merge", "pipeline"},

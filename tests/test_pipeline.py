@@ -121,6 +121,7 @@ def test_commands_chain_each_stage_to_the_next(tmp_path):
         "orpa_rot_discrete",
         "act_ik_discrete",
         "act_ik_continuous",
+        "act_olaf",
         "benchmark",
     ]
     demos = _stage(stages, "demos").command()
@@ -155,10 +156,19 @@ def test_commands_chain_each_stage_to_the_next(tmp_path):
         "orpa_discrete": str(tmp_path / "out/orpa_discrete/checkpoints/last/pretrained_model"),
         "orpa_continuous": str(tmp_path / "out/orpa_continuous/checkpoints/last/pretrained_model"),
         "orpa_rot_discrete": str(tmp_path / "out/orpa_rot_discrete/checkpoints/last/pretrained_model"),
+        "orpa_spoken": str(tmp_path / "out/orpa_discrete/checkpoints/last/pretrained_model"),  # heard as phrases
         "ik_discrete": str(tmp_path / "out/act_ik_discrete"),
         "ik_continuous": str(tmp_path / "out/act_ik_continuous"),
+        "olaf": str(tmp_path / "out/act_olaf"),
     }
     assert bench_cfg["conditions"] == ["action_offset"] and bench_cfg["quick"] is True
+    olaf = _stage(stages, "act_olaf").command()
+    assert olaf[1:3] == ["-m", "lerobot_orpa.policies.act_olaf.make_checkpoint"]
+    assert olaf[3:] == [f"--base={act}", f"--out={tmp_path / 'out' / 'act_olaf'}"]  # OLAF's own step sizes
+    no_olaf = build(resolve(PipelineConfig(quick=True, output_dir=str(tmp_path / "out"), olaf=False)))
+    assert "act_olaf" not in {s.name for s in no_olaf}
+    no_olaf_bench = json.loads(Path(_stage(no_olaf, "benchmark").command()[1].split("=", 1)[1]).read_text())
+    assert "olaf" not in no_olaf_bench["tasks"][0]["checkpoints"]
     no_rotation = PipelineConfig(quick=True, output_dir=str(tmp_path / "out"), orpa=OrpaConfig(rotation=False))
     without = build(resolve(no_rotation))
     assert not {"corrective_rot", "orpa_rot_discrete"} & {s.name for s in without}
@@ -282,6 +292,7 @@ def test_quick_pipeline_outputs_feed_the_next_stage(quick_run):
         "orpa_rot_discrete/checkpoints/last/pretrained_model",
         "act_ik_discrete",
         "act_ik_continuous",
+        "act_olaf",
     ):
         config = PreTrainedConfig.from_pretrained(out / name)
         types[name.split("/")[0]] = (config.type, getattr(config, "feedback_mode", None))
@@ -292,6 +303,7 @@ def test_quick_pipeline_outputs_feed_the_next_stage(quick_run):
         "orpa_rot_discrete": ("act_orpa", "discrete"),
         "act_ik_discrete": ("act_ik", "discrete"),
         "act_ik_continuous": ("act_ik", "continuous"),
+        "act_olaf": ("act_olaf", None),
     }
     results = json.loads((out / "benchmark" / "results.json").read_text())
     assert {"rows", "command", "versions"} <= set(results)
@@ -306,6 +318,7 @@ def test_quick_pipeline_outputs_feed_the_next_stage(quick_run):
             ("ACT+ORPA", "discrete", tr),
             ("ACT+IK", "discrete", t),
             ("ACT+IK", "continuous", t),
+            ("ACT+OLAF", "--", t),
         ]
         for c in ("none", "action_offset")
     }
@@ -314,7 +327,7 @@ def test_quick_pipeline_outputs_feed_the_next_stage(quick_run):
     assert f"results: {out / 'benchmark' / 'results.json'}" in stdout
     assert "success_vs_magnitude.png" in stdout and ".mp4" in stdout
     markers = sorted(p.stem for p in (out / MARKERS).glob("*.json"))
-    assert len(markers) == 10
+    assert len(markers) == 11
 
 
 @pytest.mark.slow
@@ -322,6 +335,6 @@ def test_second_run_skips_every_stage_and_changes_nothing(quick_run, capsys):
     out, _ = quick_run
     before = _snapshot(out)
     done = pipeline(quick_config(out))
-    assert set(done.values()) == {"skipped"} and len(done) == 10
+    assert set(done.values()) == {"skipped"} and len(done) == 11
     assert _snapshot(out) == before
     assert "ACT+ORPA" in capsys.readouterr().out  # the table is printed again from table.txt

@@ -10,9 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from lerobot.datasets import LeRobotDataset
+from lerobot.datasets.language import LANGUAGE_EVENTS, LANGUAGE_PERSISTENT, column_for_style
 
 from factories import make_tiny_act
 from lerobot_orpa.core.feedback import FEEDBACK_ARM, FEEDBACK_TOKEN, FEEDBACK_VECTOR, TOKEN_ID
+from lerobot_orpa.language import parse_feedback
 from lerobot_orpa.robots.aloha_sim import ACTION_KEYS, episode_object_pose
 
 pytestmark = pytest.mark.slow
@@ -29,9 +31,12 @@ EVENTS = [
     {"episode": 0, "step": 12, "key": "a"},  # the same word again: one 1 cm step more
     {"episode": 0, "step": 20, "key": "2"},  # now about the right arm
     {"episode": 0, "step": 24, "key": "n"},  # lerobot's "next episode" key ends episode 0 after this frame
+    {"episode": 0, "step": 15, "text": "gibberish"},  # not understood: the feedback stays, the sentence is kept
     {"episode": 1, "step": 3, "token": "good"},
+    {"episode": 1, "step": 5, "text": "good"},  # understood: good again, as the token said
     {"episode": 1, "step": 8, "key": "space"},
 ]
+SAID = {(0, 15): "gibberish", (1, 5): "good"}  # (episode, frame) -> the sentence said there
 
 
 def expected(episode: int, frame: int) -> tuple[str, list[float], int]:
@@ -123,6 +128,22 @@ def test_every_frame_carries_the_feedback_in_force_at_its_step(recorded):
         assert tokens[i] == TOKEN_ID[token], (episodes[i], frames[i])
         np.testing.assert_allclose(vectors[i], vector, atol=1e-6)
         assert arms[i] == arm
+
+
+def test_sentences_are_kept_as_said_in_lerobots_language_events_column(recorded):
+    assert not parse_feedback("gibberish").understood and parse_feedback("good").token == "good"
+    ds = LeRobotDataset("local/orpa_feedback", root=recorded)
+    assert ds.meta.has_language_columns and ds.features[LANGUAGE_EVENTS]["dtype"] == "language"
+    for i in range(len(ds)):
+        frame = ds[i]
+        where = (int(frame["episode_index"]), int(frame["frame_index"]))
+        said = [SAID[where]] if where in SAID else []  # token and key events say nothing
+        rows = [
+            {"role": "user", "content": s, "style": "interjection", "camera": None, "tool_calls": None} for s in said
+        ]
+        assert frame[LANGUAGE_EVENTS] == rows, where
+        assert frame[LANGUAGE_PERSISTENT] == []
+    assert column_for_style("interjection") == LANGUAGE_EVENTS
 
 
 def test_everything_lerobot_record_writes_is_there_and_episodes_follow_the_seed(recorded):

@@ -14,13 +14,15 @@ import pytest
 import torch
 from lerobot.configs.parser import filter_path_args
 from lerobot.datasets import LeRobotDataset
+from lerobot.datasets.language import LANGUAGE_EVENTS
 from lerobot.policies.act.modeling_act import ACTPolicy
 from lerobot.policies.factory import make_pre_post_processors
 
 from factories import make_tiny_act
-from lerobot_orpa.core.feedback import FEEDBACK_TOKEN, TOKEN_ID
+from lerobot_orpa.core.feedback import FEEDBACK_ARM, FEEDBACK_TOKEN, FEEDBACK_VECTOR, TOKEN_ID
 from lerobot_orpa.devices import MagnitudeSteps, parse_events
 from lerobot_orpa.devices.scripted import ScriptedFeedbackDevice
+from lerobot_orpa.language import parse_feedback
 from lerobot_orpa.policies.act_orpa.configuration_act_orpa import ActOrpaConfig
 from lerobot_orpa.policies.act_orpa.modeling_act_orpa import ActOrpaPolicy
 from lerobot_orpa.policies.act_orpa.processor_act_orpa import make_act_orpa_pre_post_processors
@@ -175,3 +177,30 @@ def test_a_device_failure_mid_run_falls_back_to_plain_act_and_is_logged(checkpoi
     np.testing.assert_array_equal(actions[:5], plain[:5])
     assert np.abs(actions[5:15] - plain[5:15]).max() > 1e-4
     np.testing.assert_array_equal(actions[15:], plain[15:])
+
+
+def test_a_sentence_reaches_the_policy_and_the_dataset_and_one_not_understood_changes_nothing(
+    checkpoints, tmp_path, monkeypatch
+):
+    """What parse_feedback makes of "too left" is what the policy reads and the dataset records, whatever the
+    grammar; "gibberish" changes no action and is still recorded as said."""
+    base, orpa = checkpoints
+    sentence, noise = parse_feedback("too left"), parse_feedback("gibberish")
+    assert sentence.understood and sentence.token != "none" and not noise.understood
+    events = tmp_path / "events.jsonl"
+    events.write_text('{"step": 4, "text": "gibberish"}\n{"step": 8, "text": "too left"}\n')
+    argv = [*rollout_args(orpa, tmp_path / "ds", seconds=4), "--feedback.type=scripted", f"--feedback.path={events}"]
+    monkeypatch.setattr(sys, "argv", ["lerobot-orpa-rollout", *argv])  # lerobot reads --policy.path from there
+    rollout(draccus.parse(OrpaRolloutConfig, args=filter_path_args(["policy"], argv)))
+    ds, actions, tokens = load(tmp_path / "ds")
+    assert len(ds) > 10
+    assert (tokens[:8] == TOKEN_ID["none"]).all() and (tokens[8:] == TOKEN_ID[sentence.token]).all()
+    vectors, arms = np.asarray(ds.hf_dataset[FEEDBACK_VECTOR]), np.asarray(ds.hf_dataset[FEEDBACK_ARM]).reshape(-1)
+    np.testing.assert_allclose(vectors[8:], np.broadcast_to(sentence.vector, vectors[8:].shape), atol=1e-7)
+    assert (arms[8:] == sentence.arm).all()
+    np.testing.assert_array_equal(actions[:8], base_actions(base, ds)[:8])  # plain ACT through the gibberish
+    said = {4: "gibberish", 8: "too left"}
+    for i in range(len(ds)):
+        rows = ds[i][LANGUAGE_EVENTS]
+        expected = [said[i]] if i in said else []
+        assert [(r["role"], r["content"], r["style"]) for r in rows] == [("user", s, "interjection") for s in expected]

@@ -21,13 +21,26 @@ class Method:
     """A row of Table II: the display name, the operator's feedback type and the corrective data type."""
 
     name: str
-    feedback: str  # none | discrete | continuous (also the simulated operator's mode)
+    # none | discrete | continuous (the policy's feedback_mode, checked) | -- (a policy that reads the words its
+    # own way: OLAF's fixed candidate steps)
+    feedback: str
     data_type: str  # none | translation | translation+rotation (the failure directions it is tested on)
     policy_types: tuple[str, ...]  # checkpoint types accepted for it
+    operator: str | None = None  # the simulated operator's mode; None: `feedback` (none: --operator.mode, unheard)
 
     @property
     def rotation(self) -> bool:
         return self.data_type == "translation+rotation"
+
+    @property
+    def checks_feedback_mode(self) -> bool:
+        return self.feedback in ("discrete", "continuous")
+
+    def operator_mode(self, default: str) -> str:
+        """The simulated operator's mode for this method's cells (`default`: --operator.mode)."""
+        if self.operator is not None:
+            return self.operator
+        return self.feedback if self.checks_feedback_mode else default
 
 
 # Keys of `checkpoints:`, in the table's row order.
@@ -38,8 +51,13 @@ METHODS: dict[str, Method] = {
     "orpa_rot_discrete": Method("ACT+ORPA", "discrete", "translation+rotation", ("act_orpa",)),
     # Not in the paper's table: a turn's size, said (docs/results.md).
     "orpa_rot_continuous": Method("ACT+ORPA", "continuous", "translation+rotation", ("act_orpa",)),
+    # The discrete ORPA hearing the language operator: its phrases, read by lerobot_orpa.language (docs/language.md).
+    "orpa_spoken": Method("ACT+ORPA", "discrete", "translation", ("act_orpa",), operator="language"),
     "ik_discrete": Method("ACT+IK", "discrete", "translation", ("act_ik",)),
     "ik_continuous": Method("ACT+IK", "continuous", "translation", ("act_ik",)),
+    # The paper's adaptation of OLAF: an utterance, read by lerobot_orpa.language in place of OLAF's LLM, picks
+    # OLAF's candidate step (act_olaf reads the word and no size, docs/policy.md).
+    "olaf": Method("ACT+OLAF", "--", "translation", ("act_olaf",), operator="language"),
 }
 FAILURE_CONDITIONS = tuple(c for c in CONDITIONS if c != "none")
 TIERS = {"state": "state", "vision": "pixels_agent_pos"}  # --tier -> the env's obs_type

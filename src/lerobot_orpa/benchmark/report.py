@@ -14,10 +14,11 @@ TASK_SHORT = {TRANSFER_CUBE: "Transfer", INSERTION: "Insertion"}
 
 
 def method_label(row: dict) -> str:
-    if row["feedback"] == "none":
+    if row["feedback"] in ("none", "--"):  # ACT; ACT+OLAF, which reads words its own way
         return row["method"]
     data = "T+R" if row["data_type"] == "translation+rotation" else "T"
-    return f"{row['method']} ({data}, {row['feedback']})"
+    spoken = ", spoken" if row.get("operator") == "language" else ""
+    return f"{row['method']} ({data}, {row['feedback']}{spoken})"
 
 
 def format_table(rows: list[dict], skipped: list[tuple[str, str, str]] = ()) -> str:

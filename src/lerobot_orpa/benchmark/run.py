@@ -35,7 +35,7 @@ from lerobot.utils.constants import OBS_IMAGES, POLICY_POSTPROCESSOR_DEFAULT_NAM
 from lerobot.utils.random_utils import set_seed
 from tqdm import tqdm
 
-import lerobot_policy_act_orpa  # noqa: F401  (registers act_orpa, act_ik and aloha_orpa)
+import lerobot_policy_act_orpa  # noqa: F401  (registers act_orpa, act_ik, act_olaf and aloha_orpa)
 from lerobot_orpa.benchmark.config import METHODS, TIERS, BenchmarkConfig, Method
 from lerobot_orpa.benchmark.report import format_table, method_label, plot_success_vs_magnitude
 from lerobot_orpa.benchmark.stats import wilson_interval
@@ -121,7 +121,7 @@ def failure_config(cfg: BenchmarkConfig, condition: str, method: Method) -> Fail
 
 def env_config(cfg: BenchmarkConfig, task: str, condition: str, method: Method, image_hw, cache_dir: Path):
     failure = failure_config(cfg, condition, method)
-    mode = method.feedback if method.feedback != "none" else cfg.operator.mode
+    mode = method.operator_mode(cfg.operator.mode)
     height, width = image_hw or (cfg.video_height, cfg.video_width)
     return AlohaOrpaEnv(
         task=task,
@@ -162,7 +162,7 @@ def read_method_config(path: str, key: str, method: Method) -> PreTrainedConfig:
             f"checkpoints.{key}={path} is a {policy_cfg.type!r} policy; {key} needs {method.policy_types}"
         )
     mode = getattr(policy_cfg, "feedback_mode", None)
-    if method.feedback != "none" and mode not in (method.feedback, "both"):
+    if method.checks_feedback_mode and mode not in (method.feedback, "both"):
         raise MethodCheckpointError(
             f"checkpoints.{key}={path} reads feedback_mode={mode!r}; {key} gives {method.feedback} feedback"
         )
@@ -241,6 +241,7 @@ def _cell_row(task, method: Method, condition, cfg, successes, first_seed: int) 
         "method": method.name,
         "feedback": method.feedback,
         "data_type": method.data_type,
+        "operator": method.operator_mode(cfg.operator.mode),
         "condition": condition,
         "magnitude": magnitude,
         "tier": cfg.tier,

@@ -10,7 +10,7 @@ from .configs import (
 from .device import FeedbackDevice, FeedbackDeviceError, NoFeedbackDevice
 from .events import EventError, FeedbackEvent, parse_events
 from .keyboard import KeyboardFeedbackDevice
-from .keymap import ARM_KEYS, CLEAR_KEYS, HELP, KEYMAP, RECORDING_KEYS, KeyFeedback, MagnitudeSteps
+from .keymap import ARM_KEYS, CLEAR_KEYS, HELP, KEYMAP, RECORDING_KEYS, SENTENCE_KEY, KeyFeedback, MagnitudeSteps
 from .scripted import ScriptedFeedbackDevice
 from .socket_device import SocketFeedbackDevice
 
@@ -35,11 +35,13 @@ __all__ = [
     "HELP",
     "KEYMAP",
     "RECORDING_KEYS",
+    "SENTENCE_KEY",
     "FeedbackDevice",
     "FeedbackDeviceConfig",
     "FeedbackDeviceError",
     "FeedbackEvent",
     "KeyFeedback",
+    "KeyboardFeedbackDevice",
     "KeyboardFeedbackDeviceConfig",
     "MagnitudeSteps",
     "NoFeedbackDevice",

@@ -2,8 +2,11 @@
 
 Not lerobot's `Teleoperator.send_feedback` (robot -> teleop haptics): this is what the person says about
 the robot's error, as lerobot_orpa.core.feedback.Feedback. The feedback holds until replaced or cleared and is
-read once per control step with poll(step). A device that breaks never stops the robot: poll logs the
-failure once and answers `none` from then on, so the policy falls back to plain ACT.
+read once per control step with poll(step). A sentence the person says (typed, scripted, sent) is parsed by
+lerobot_orpa.language.parse_feedback: understood, it replaces the feedback; not understood, it changes nothing.
+Either way it is kept as said, in `said` after the poll it took effect at, so a recording keeps what the
+person said. A device that breaks never stops the robot: poll logs the failure once and answers `none` from
+then on, so the policy falls back to plain ACT.
 """
 
 from __future__ import annotations
@@ -17,7 +20,9 @@ from lerobot.utils.keyboard_input import apply_recording_control
 
 from lerobot_orpa.core.feedback import NO_FEEDBACK, Feedback
 from lerobot_orpa.errors import OrpaError
+from lerobot_orpa.language import ParsedFeedback
 
+from .events import FeedbackEvent
 from .keymap import RECORDING_KEYS, KeyFeedback, MagnitudeSteps
 
 logger = logging.getLogger(__name__)
@@ -37,7 +42,9 @@ class FeedbackDevice(abc.ABC):  # noqa: B024  every hook has a default; subclass
         self.failed = False
         self.episode = 0
         self.changed_at: float | None = None  # perf_counter of the last change, for latency
+        self.said: list[str] = []  # the sentences that took effect at the last poll, as said
         self._current: Feedback = NO_FEEDBACK
+        self._heard: list[str] = []  # said since the last poll
         self._lock = threading.Lock()
 
     def connect(self) -> None:  # noqa: B027
@@ -51,6 +58,7 @@ class FeedbackDevice(abc.ABC):  # noqa: B024  every hook has a default; subclass
         self.episode = episode
         with self._lock:
             self.keys.reset()
+            self._heard = []
             self._set(NO_FEEDBACK)
 
     def press(self, key: str) -> None:
@@ -68,9 +76,37 @@ class FeedbackDevice(abc.ABC):  # noqa: B024  every hook has a default; subclass
     def give(self, feedback: Feedback) -> None:
         """Feedback stated directly (scripted or socket events with a token)."""
         with self._lock:
-            self.keys.token, self.keys.arm = feedback.token, feedback.arm
-            self.keys.steps = self.keys.steps_of(feedback)
-            self._set(feedback)
+            self._give(feedback)
+
+    def hear(self, sentence: ParsedFeedback) -> None:
+        """A sentence the person said, parsed: it replaces the feedback if understood, and is kept as said
+        either way (a person said it: it is data, even when it changes nothing)."""
+        if sentence.understood:
+            logger.info("operator feedback: heard %r as %s (%s)", sentence.text, sentence.token, sentence.reason)
+        else:
+            logger.warning(
+                "operator feedback: did not understand %r (%s); the feedback stays as it was",
+                sentence.text,
+                sentence.reason,
+            )
+        with self._lock:
+            self._heard.append(sentence.text)
+            if sentence.understood:
+                self._give(sentence)
+
+    def apply(self, event: FeedbackEvent) -> None:
+        """One scripted or socket event: a key press, a sentence or a stated feedback."""
+        if event.key is not None:
+            self.press(event.key)
+        elif event.sentence is not None:
+            self.hear(event.sentence)
+        else:
+            self.give(event.feedback)
+
+    def _give(self, feedback: Feedback) -> None:
+        self.keys.token, self.keys.arm = feedback.token, feedback.arm
+        self.keys.steps = self.keys.steps_of(feedback)
+        self._set(feedback)
 
     def _set(self, feedback: Feedback) -> None:
         self._current = feedback
@@ -83,7 +119,9 @@ class FeedbackDevice(abc.ABC):  # noqa: B024  every hook has a default; subclass
         """Bring in what arrived by control step `step` of the episode; raise FeedbackDeviceError if broken."""
 
     def poll(self, step: int) -> Feedback:
-        """The feedback in force at control step `step` of the current episode (never raises)."""
+        """The feedback in force at control step `step` of the current episode (never raises); `said` is then
+        what was said since the last poll, which took effect at this step."""
+        self.said = []
         if self.failed:
             return NO_FEEDBACK
         try:
@@ -95,6 +133,7 @@ class FeedbackDevice(abc.ABC):  # noqa: B024  every hook has a default; subclass
             )
             return NO_FEEDBACK
         with self._lock:
+            self.said, self._heard = self._heard, []
             return self._current
 
 

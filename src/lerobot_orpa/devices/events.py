@@ -4,9 +4,12 @@
     {"t": 2.5, "token": "too_high", "vector": [0, 0, 0.03, 0, 0, 0]}      # 2.5 s into the episode
     {"step": 200, "key": "a"}                                                # as if key `a` was pressed
     {"episode": 1, "step": 0, "token": "none"}                               # only in episode 1
-A directional token without magnitude/vector means one step; `none` clears. Socket events apply on
-arrival and ignore step/t. Every event is checked where it is read (parse_event), so a script with a bad
-line stops before the session starts and a bad socket line is refused, each naming where it came from.
+    {"t": 4.0, "text": "a bit more to the left"}                             # a sentence the person said
+A directional token without magnitude/vector means one step; `none` clears. A `text` is parsed where it is
+read (lerobot_orpa.language.parse_feedback); one that is not understood is still an event: it changes nothing
+and is recorded as said. Socket events apply on arrival and ignore step/t. Every event is checked where it
+is read (parse_event), so a script with a bad line stops before the session starts and a bad socket line is
+refused, each naming where it came from.
 """
 
 from __future__ import annotations
@@ -19,10 +22,11 @@ from pathlib import Path
 
 from lerobot_orpa.core.feedback import DATASET_FEATURES, DIRECTIONS, FEEDBACK_VECTOR, ROTATIONS, Feedback, FeedbackError
 from lerobot_orpa.errors import OrpaError
+from lerobot_orpa.language import ParsedFeedback, parse_feedback
 
-from .keymap import ARM_KEYS, CLEAR_KEYS, KEYMAP, RECORDING_KEYS, MagnitudeSteps, is_mapped
+from .keymap import ARM_KEYS, CLEAR_KEYS, KEYMAP, RECORDING_KEYS, SENTENCE_KEY, MagnitudeSteps, is_mapped
 
-FIELDS = {"episode", "step", "t", "key", "token", "magnitude", "vector", "arm"}
+FIELDS = {"episode", "step", "t", "key", "token", "text", "magnitude", "vector", "arm"}
 AXES = DATASET_FEATURES[FEEDBACK_VECTOR]["names"]
 
 
@@ -41,6 +45,7 @@ class FeedbackEvent:
     t: float | None
     key: str | None
     feedback: Feedback | None
+    sentence: ParsedFeedback | None = None  # a `text` event, parsed
 
 
 def _is_number(value: object) -> bool:
@@ -89,8 +94,11 @@ def parse_event(obj: object, where: str, steps: MagnitudeSteps) -> FeedbackEvent
     unknown = set(obj) - FIELDS
     if unknown:
         raise EventError(f"{where}: unknown event fields {sorted(unknown)}; use {sorted(FIELDS)}")
-    if ("key" in obj) == ("token" in obj):
-        raise EventError(f"{where}: give exactly one of `key` (a keymap key) or `token` (a feedback word)")
+    if sum(name in obj for name in ("key", "token", "text")) != 1:
+        raise EventError(
+            f"{where}: give exactly one of `key` (a keymap key), `token` (a feedback word) or `text` (what the "
+            "person said, parsed into the feedback)"
+        )
     if "step" in obj and "t" in obj:
         raise EventError(f"{where}: give `step` (control step) or `t` (seconds), not both")
     for name in ("episode", "step"):
@@ -100,6 +108,8 @@ def parse_event(obj: object, where: str, steps: MagnitudeSteps) -> FeedbackEvent
         raise EventError(f"{where}: `t` must be non-negative seconds, got {obj['t']!r}")
     if "key" in obj:
         return FeedbackEvent(obj.get("episode"), obj.get("step"), obj.get("t"), _key(obj, where), None)
+    if "text" in obj:
+        return FeedbackEvent(obj.get("episode"), obj.get("step"), obj.get("t"), None, None, _sentence(obj, where))
     token, arm = obj["token"], obj.get("arm", 0)
     if not isinstance(token, str):
         raise EventError(f'{where}: `token` must be a feedback word such as "too_left", got {token!r}')
@@ -133,6 +143,10 @@ def _key(obj: dict, where: str) -> str:
     key = obj["key"]
     if not isinstance(key, str) or not key:
         raise EventError(f'{where}: `key` must be a key name such as "a" or "space", got {key!r}')
+    if key.lower() == SENTENCE_KEY:
+        raise EventError(
+            f"{where}: key {key!r} opens a sentence on the keyboard only; send the sentence as a `text` event"
+        )
     if not is_mapped(key):
         raise EventError(
             f"{where}: key {key!r} is not mapped; use a feedback key ({'/'.join(KEYMAP)}, upper case = Shift), "
@@ -146,6 +160,19 @@ def _key(obj: dict, where: str) -> str:
             "or the arm keys 0/1/2"
         )
     return key
+
+
+def _sentence(obj: dict, where: str) -> ParsedFeedback:
+    text = obj["text"]
+    if not isinstance(text, str) or not text.strip():
+        raise EventError(f'{where}: `text` must be what the person said, such as "too left", got {text!r}')
+    extra = sorted({"magnitude", "vector", "arm"} & set(obj))
+    if extra:
+        raise EventError(
+            f"{where}: a `text` event is a sentence and takes no {extra}; say them in the sentence, or send a "
+            "`token` event with them"
+        )
+    return parse_feedback(text)
 
 
 def load_json(text: str, where: str) -> object:

@@ -2,7 +2,8 @@
 
 One table for every front end (terminal keyboard, scripted `key` events, socket clients), so the keys
 documented in docs/human_in_the_loop.md are the keys that work everywhere. The letters avoid lerobot's
-recording controls (n / r / q, arrows, Esc), which keep their lerobot meaning.
+recording controls (n / r / q, arrows, Esc), which keep their lerobot meaning. The sentence key is the
+keyboard's own: it opens a line for a typed sentence (scripts and sockets send a `text` event instead).
 """
 
 from __future__ import annotations
@@ -30,11 +31,14 @@ CLEAR_KEYS = ("space", "backspace")  # drop all feedback: back to plain ACT
 ARM_KEYS = {"0": 0, "1": 1, "2": 2}  # both / left / right (lerobot_orpa.core.feedback.ARMS)
 # lerobot's recording controls (lerobot.utils.keyboard_input.init_keyboard_listener), kept as they are.
 RECORDING_KEYS = {"right": "right", "n": "right", "left": "left", "r": "left", "esc": "esc", "q": "esc"}
+# Keyboard only: opens a line for a sentence (lerobot_orpa.language.parse_feedback); Enter sends it, Esc cancels.
+SENTENCE_KEY = "t"
 
 HELP = (
     "operator feedback keys: a/d too left/right, w/s too far/close, h/l too high/low, c/v too cw/ccw, "
     "u/j tilted up/down, g good, space/backspace clear (plain ACT), 0/1/2 arm both/left/right; "
     "press a word again for a larger error, Shift+key for a big step; "
+    "t type a sentence (Enter sends it, Esc cancels); "
     "recording: n/right next episode, r/left re-record, q/esc stop"
 )
 

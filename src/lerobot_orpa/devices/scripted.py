@@ -48,7 +48,4 @@ class ScriptedFeedbackDevice(FeedbackDevice):
         ready = [e for e in self._pending if due(e)]
         self._pending = [e for e in self._pending if not due(e)]
         for event in ready:
-            if event.key is not None:
-                self.press(event.key)
-            else:
-                self.give(event.feedback)
+            self.apply(event)

@@ -2,7 +2,9 @@
 
 Observations: `agent_pos` (14), `environment_state` (object pose(s), state tier only), `pixels/top`
 (vision tier only) and the operator's latched feedback as `feedback.token` / `feedback.vector` /
-`feedback.arm`, which lerobot's preprocess_observation turns into observation.feedback.*.
+`feedback.arm`, which lerobot's preprocess_observation turns into observation.feedback.*. With
+`--env.operator.mode=language` that feedback is lerobot_orpa.language's reading of the operator's phrase, and
+info holds the phrase (`feedback_text`) and the reading (`feedback_parse`).
 Success is gym-aloha's reward == 4 (the episode terminates there, as in gym-aloha); note that check is
 loose on cube transfer: one left finger touching a cube that is off the table counts, even while the
 right gripper still holds it (info["cube_held_by_left"] gives the strict check on that task).
@@ -209,6 +211,10 @@ class AlohaOrpaGymEnv(gym.Env):
             "failure_magnitude": self.episode.fault.size,
             "failure_arm": self.episode.fault.arm,
         }
+        if self.operator.config.mode == "language":
+            phrase = self.operator.phrase
+            info["feedback_text"] = phrase.text if phrase is not None else ""
+            info["feedback_parse"] = self.operator.feedback.as_json() if phrase is not None else {}
         if self.task == TRANSFER_CUBE:
             # Holding it needs both left fingers on a cube off the table, which gym-aloha scores 4: the
             # contact scan (as costly as a physics step) only runs then.
@@ -222,16 +228,19 @@ class AlohaOrpaGymEnv(gym.Env):
         frame = self._frame if self._frame is not None else self._sim.render()["top"]
         frame = np.ascontiguousarray(frame).copy()
         fb = self.operator.feedback
-        text = "feedback: none" if fb.token == "none" else f"feedback: {fb.token} ({ARMS[fb.arm]} arm)"
+        lines = ["feedback: none" if fb.token == "none" else f"feedback: {fb.token} ({ARMS[fb.arm]} arm)"]
+        if self.operator.phrase is not None:
+            lines.insert(0, f'said: "{self.operator.phrase.text}"')
         scale = max(frame.shape[0] / 480, 0.3)
-        cv2.putText(
-            frame,
-            text,
-            (8, int(24 * scale) + 4),
-            cv2.FONT_HERSHEY_SIMPLEX,
-            0.7 * scale,
-            (255, 255, 0),
-            max(1, int(2 * scale)),
-            cv2.LINE_AA,
-        )
+        for i, text in enumerate(lines):
+            cv2.putText(
+                frame,
+                text,
+                (8, int(24 * scale) * (i + 1) + 4),
+                cv2.FONT_HERSHEY_SIMPLEX,
+                0.7 * scale,
+                (255, 255, 0),
+                max(1, int(2 * scale)),
+                cv2.LINE_AA,
+            )
         return frame

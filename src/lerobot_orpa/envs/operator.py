@@ -23,13 +23,17 @@ mean error over the watched steps (the moment's with sight_steps 0): the word's 
 along it (`vector="named"`, what a person says: "2.3 cm too left", and the form corrective data is labelled
 in), or the whole error (`vector="full"`, which also holds the base's own deviations from the reference on
 the other axes; docs/results.md).
-In `discrete` mode the vector is zeros.
+In `discrete` mode the vector is zeros. In `language` mode it says an English phrase for (word, size along the
+word, arm) instead, drawn by envs.phrases from a stream of its own (spawned from the episode rng, so the noise
+draws are those of the other modes), and what reaches the policy is lerobot_orpa.language.parse_feedback's
+reading of it: a phrase the parser does not understand is `none`, as if nothing had been said.
 The arm is the faulty one.
 The env's observation holds the last utterance until the next one (a latched channel, as a key pressed at
 deployment): a policy sees the feedback on every following step. With `repeat_every` > 0 the operator
 re-judges every that many steps until the reference grasp and restates the word while the same error
-persists (counted in info["n_feedback"]; the observation is unchanged since the word is the same); it
-falls silent once the error is gone or has changed direction. Under the `none` condition it never speaks.
+persists (counted in info["n_feedback"]; the observation is unchanged since the word, or the phrase, is the
+same); it falls silent once the error is gone or has changed direction. Under the `none` condition it never
+speaks.
 """
 
 from __future__ import annotations
@@ -41,9 +45,11 @@ import numpy as np
 
 from lerobot_orpa.core.feedback import ARM_ID, DIRECTIONS, NO_FEEDBACK, Feedback, token_for_error
 from lerobot_orpa.core.robot import GRIPPER
+from lerobot_orpa.envs.phrases import Phrase, say
 from lerobot_orpa.errors import ConfigError
+from lerobot_orpa.language import parse_feedback
 
-OPERATOR_MODES = ("discrete", "continuous")
+OPERATOR_MODES = ("discrete", "continuous", "language")
 _WORDS = list(DIRECTIONS)
 _AXES = np.stack([DIRECTIONS[w] for w in _WORDS]).astype(np.float64)  # (words, 6)
 VECTORS = ("named", "full")
@@ -69,6 +75,11 @@ class OperatorConfig:
             raise ConfigError(f"env.operator.mode={self.mode!r}; use one of {list(OPERATOR_MODES)}")
         if self.vector not in VECTORS:
             raise ConfigError(f"env.operator.vector={self.vector!r}; use one of {list(VECTORS)}")
+        if self.mode == "language" and self.vector != "named":
+            raise ConfigError(
+                f"env.operator.vector={self.vector!r} with env.operator.mode=language: a phrase sizes only the "
+                "direction it names; use --env.operator.vector=named, or mode=continuous for the whole error"
+            )
         for name in ("tolerance", "rotation_tolerance"):
             if getattr(self, name) <= 0:
                 raise ConfigError(f"env.operator.{name}={getattr(self, name)}; give a positive value")
@@ -100,18 +111,22 @@ class SimulatedOperator:
     def __init__(self, config: OperatorConfig):
         self.config = config
         self.feedback = NO_FEEDBACK
+        self.intent = NO_FEEDBACK  # what it meant; in language mode `feedback` is the parser's reading of `phrase`
+        self.phrase: Phrase | None = None
         self.n_feedback = 0
         self._silent = True
 
     def reset(self, arm: str | None, reference: np.ndarray | None, grasp: int, rng: np.random.Generator):
         """reference: (grasp + 1, 7) grip pos+quat of the arm per step of the reference; None = stay silent."""
-        self.feedback, self.n_feedback = NO_FEEDBACK, 0
+        self.feedback, self.intent, self.phrase, self.n_feedback = NO_FEEDBACK, NO_FEEDBACK, None, 0
         self._silent = reference is None
         self._arm, self._reference, self._grasp, self._rng = arm, reference, grasp, rng
+        # Spawning leaves rng's own stream, the noise's, as in the other modes.
+        self._phrase_rng = rng.spawn(1)[0] if self.config.mode == "language" else None
         self.judge_step = max(1, grasp - self.config.lead_steps)
         self._visible_for = 0
         self._watched: deque[np.ndarray] = deque(maxlen=self.config.sight_steps)
-        self._pending: tuple[int, Feedback] | None = None
+        self._pending: tuple[int, Feedback, Phrase | None] | None = None
         self._next_check: int | None = None
 
     def error(self, t: int, pos, quat) -> np.ndarray | None:
@@ -146,13 +161,18 @@ class SimulatedOperator:
         ties = np.flatnonzero(seen == seen.max())
         return _WORDS[ties[np.argmax(along.mean(axis=0)[ties])]]
 
-    def _utterance(self, token: str, error: np.ndarray) -> Feedback:
+    def _utterance(self, token: str, error: np.ndarray) -> tuple[Feedback, Phrase | None]:
+        """(what the policy gets, the phrase said in language mode)."""
         arm = ARM_ID[self._arm]
+        if self.config.mode == "language":
+            size = float(error @ DIRECTIONS[token]) if token in DIRECTIONS else 0.0
+            phrase = say(token, size, self._arm, self._phrase_rng)
+            return parse_feedback(phrase.text), phrase
         if self.config.mode == "discrete" or token == "good":
-            return Feedback(token, np.zeros(6), arm)
+            return Feedback(token, np.zeros(6), arm), None
         if self.config.vector == "full":
-            return Feedback(token, error, arm)
-        return Feedback.directional(token, float(error @ DIRECTIONS[token]), arm)
+            return Feedback(token, error, arm), None
+        return Feedback.directional(token, float(error @ DIRECTIONS[token]), arm), None
 
     def _word(self, error: np.ndarray) -> str:
         # The vocabulary has no roll word: a person names the largest error they have a word for.
@@ -179,14 +199,16 @@ class SimulatedOperator:
         if c.sight_steps and (t <= self.judge_step or (c.repeat_every and t <= self._grasp)):
             self._watch(t, pos, quat)
         if t == self.judge_step:
-            self._pending = (t + c.delay_steps, self._utterance(*self._judge(t, pos, quat)))
+            self._pending = (t + c.delay_steps, *self._utterance(*self._judge(t, pos, quat)))
         if self._pending is not None and t >= self._pending[0]:
-            self.feedback, self._pending = self._pending[1], None
+            _, self.feedback, self.phrase = self._pending
+            self.intent = self.feedback if self.phrase is None else self.phrase.intent
+            self._pending = None
             self.n_feedback += 1
-            self._next_check = t + c.repeat_every if (c.repeat_every and self.feedback.token != "good") else None
+            self._next_check = t + c.repeat_every if (c.repeat_every and self.intent.token != "good") else None
         elif self._next_check is not None and t >= self._next_check:
             token, _ = self._judge(t, pos, quat)
-            if token == self.feedback.token and t <= self._grasp:
+            if token == self.intent.token and t <= self._grasp:
                 self.n_feedback += 1
                 self._next_check = t + c.repeat_every
             else:

@@ -212,6 +212,8 @@ class PipelineConfig:
     corrective: CorrectiveConfig = field(default_factory=CorrectiveConfig)
     orpa: OrpaConfig = field(default_factory=OrpaConfig)
     act_ik: ActIkConfig = field(default_factory=ActIkConfig)
+    # Table II's ACT+OLAF: an act_olaf checkpoint on the base ACT with OLAF's own step sizes (nothing is trained).
+    olaf: bool = True
     benchmark: BenchmarkConfig = field(default_factory=BenchmarkConfig)
 
     def __post_init__(self):

@@ -67,6 +67,7 @@ def build(cfg: PipelineConfig) -> list[Stage]:
         *_corrective_stages(cfg),
         *_orpa_stages(cfg),
         *_act_ik_stages(cfg),
+        *_act_olaf_stages(cfg),
         _benchmark_stage(cfg),
     ]
 
@@ -102,12 +103,19 @@ def _act_ik_dir(cfg: PipelineConfig, mode: str) -> Path:
     return cfg.out / f"act_ik_{mode}"
 
 
+def _act_olaf_dir(cfg: PipelineConfig) -> Path:
+    return cfg.out / "act_olaf"
+
+
 def _checkpoints(cfg: PipelineConfig) -> dict[str, Path]:
     """lerobot-orpa-benchmark's `checkpoints:` (method key -> folder): what the training stages make."""
+    orpa = {name: cfg.out / name / PRETRAINED for name, _, _ in _orpa_runs(cfg)}
     return {
         "act": _act_checkpoint(cfg),
-        **{name: cfg.out / name / PRETRAINED for name, _, _ in _orpa_runs(cfg)},
+        **orpa,
+        **({"orpa_spoken": orpa["orpa_discrete"]} if "orpa_discrete" in orpa else {}),  # heard as phrases
         **{f"ik_{mode}": _act_ik_dir(cfg, mode) for mode in cfg.act_ik.feedback_modes},
+        **({"olaf": _act_olaf_dir(cfg)} if cfg.olaf else {}),
     }
 
 
@@ -295,6 +303,26 @@ def _act_ik_stages(cfg: PipelineConfig) -> list[Stage]:
             )
         )
     return stages
+
+
+def _act_olaf_stages(cfg: PipelineConfig) -> list[Stage]:
+    """The act_olaf checkpoint on the base ACT (nothing is trained), unless --olaf=false."""
+    if not cfg.olaf:
+        return []
+    olaf_dir = _act_olaf_dir(cfg)
+    return [
+        Stage(  # make_checkpoint writes beside --out and moves into place itself
+            "act_olaf",
+            olaf_dir,
+            lambda: checkpoint_problem(olaf_dir),
+            lambda: [
+                sys.executable,
+                "-m",
+                "lerobot_orpa.policies.act_olaf.make_checkpoint",
+                *_flags(base=_act_checkpoint(cfg), out=olaf_dir),
+            ],
+        )
+    ]
 
 
 def _benchmark_stage(cfg: PipelineConfig) -> Stage:

@@ -1,5 +1,5 @@
-"""What act_orpa and act_ik share: a frozen base ACT (loaded once, offline-safe, never trained, with the
-statistics it was trained on), the feedback read from a batch, and the policy class both extend."""
+"""What act_orpa, act_ik and act_olaf share: a frozen base ACT (loaded once, offline-safe, never trained, with the
+statistics it was trained on), the feedback read from a batch, and the policy class they extend."""
 
 from __future__ import annotations
 
@@ -187,7 +187,7 @@ def action_affine(config: ACTConfig, stats: dict[str, dict[str, Tensor]] | None)
 
 @dataclass
 class FrozenACTConfig(PreTrainedConfig):
-    """What every policy built on a frozen ACT configures the same way (act_orpa, act_ik).
+    """What every policy built on a frozen ACT configures the same way (act_orpa, act_ik, act_olaf).
 
     base_policy_path: the ACT checkpoint (folder or Hub id); read once, at first construction. Its config
         is then kept in `base_config` and its weights in this policy's checkpoint, so a saved checkpoint

@@ -1,4 +1,4 @@
-"""The processors of a policy on a frozen ACT (act_orpa, act_ik): lerobot's default steps with the base's
+"""The processors of a policy on a frozen ACT (act_orpa, act_ik, act_olaf): lerobot's default steps with the base's
 features and statistics, and feedback passed through untouched."""
 
 from __future__ import annotations

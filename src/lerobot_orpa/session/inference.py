@@ -34,6 +34,7 @@ class FeedbackInference(InferenceEngine):
         self.robot = robot
         self.step = 0
         self.feedback: Feedback = NO_FEEDBACK
+        self.said: list[str] = []  # the sentences that took effect with the last action
         self._last_action_at: float | None = None
         self.latencies: list[dict] = []  # one per feedback change: steps and ms until the action reflecting it
         self._episode = getattr(robot, "episode", 0)
@@ -61,6 +62,7 @@ class FeedbackInference(InferenceEngine):
         self._episode = getattr(self.robot, "episode", 0)
         self.device.start_episode(self._episode)
         self.feedback = NO_FEEDBACK
+        self.said = []
         self.step = 0
 
     def get_action(self, obs_frame: dict | None) -> torch.Tensor | None:
@@ -71,7 +73,7 @@ class FeedbackInference(InferenceEngine):
             self._begin_episode()
         feedback = self.device.poll(self.step)
         changed = feedback is not self.feedback
-        self.feedback = feedback
+        self.feedback, self.said = feedback, self.device.said
         frame = {**obs_frame, **feedback.as_frame()}
         if self._needs_env_state:
             frame[OBS_ENV_STATE] = np.asarray(self.robot.observed_environment_state, dtype=np.float32)

@@ -5,7 +5,8 @@ again around lerobot's own record_loop, which runs every episode unchanged. It d
 lerobot's record() only where lerobot has no seam (docs/human_in_the_loop.md):
   - dataset features: record() makes them from the processors, which give a float state vector and cameras
     only; ours add the int64 feedback columns and a sim's observation.environment_state (session/dataset.py),
-    which record_loop writes through SessionFrames (session/frames.py);
+    which record_loop writes through SessionFrames (session/frames.py), and lerobot's language_events column
+    with what the operator said (session/interjections.py);
   - per-episode resets: record() has only its timed reset phase; a robot/teleop with reset_episode(i)
     (aloha_sim, aloha_sim_scripted) starts episode i of its seed instead, so the dataset is reproducible;
   - the output folder: record() writes into --dataset.root directly; ours is staged (session/dataset.py) so
@@ -106,7 +107,7 @@ def _session(cfg: OrpaRecordConfig, root: Path, display_compressed_images: bool)
         ),
     )
     dataset = session_dataset(cfg.dataset, features, robot, root)
-    listener = device = None
+    listener = device = frames = None
     try:
         teleop.connect()
         robot.connect()
@@ -116,7 +117,8 @@ def _session(cfg: OrpaRecordConfig, root: Path, display_compressed_images: bool)
             listener, events = init_keyboard_listener()
         device = make_feedback_device(cfg.feedback, events)
         device.connect()
-        frames = SessionFrames(dataset, session_columns(robot, device.poll), set(dataset.features) - set(features))
+        columns = session_columns(robot, device.poll, lambda: device.said)
+        frames = SessionFrames(dataset, columns, set(dataset.features) - set(features))
 
         loop = partial(  # lerobot's record loop, as lerobot's record() runs it for an episode and a reset
             record_loop,
@@ -131,13 +133,12 @@ def _session(cfg: OrpaRecordConfig, root: Path, display_compressed_images: bool)
             display_data=cfg.display_data,
             display_mode=cfg.display_mode,
         )
-        with VideoEncodingManager(dataset):
+        with VideoEncodingManager(frames):
             recorded = 0
             while recorded < cfg.dataset.num_episodes and not events["stop_recording"]:
                 episode = dataset.num_episodes
                 resettable = _reset_for_episode(robot, teleop, episode)
                 device.start_episode(episode)
-                frames.start_episode()
                 log_say(f"Recording episode {episode}", cfg.play_sounds)
                 loop(
                     dataset=frames,
@@ -155,13 +156,13 @@ def _session(cfg: OrpaRecordConfig, root: Path, display_compressed_images: bool)
                     log_say("Re-record episode", cfg.play_sounds)
                     events["rerecord_episode"] = False
                     events["exit_early"] = False
-                    dataset.clear_episode_buffer()
+                    frames.clear_episode_buffer()
                     continue
-                dataset.save_episode()
+                frames.save_episode()
                 recorded += 1
     finally:
         log_say("Stop recording", cfg.play_sounds, blocking=True)
-        dataset.finalize()
+        (dataset if frames is None else frames).finalize()
         if robot.is_connected:
             robot.disconnect()
         if teleop.is_connected:

@@ -5,8 +5,9 @@ own strategy loop; this is lerobot's rollout() with three seams filled (docs/hum
   - the inference engine: lerobot's sync engine wrapped in FeedbackInference (session/inference.py), which
     polls the device at every control step and adds the feedback to the policy's observation;
   - the dataset (--strategy.type=episodic): lerobot is given the base strategy to build with, for which it
-    makes no dataset, and ours is made with the feedback columns (session/dataset.py), staged so a killed
-    session leaves no dataset;
+    makes no dataset, and ours is made with the feedback columns (session/dataset.py) and what the operator
+    said in lerobot's language_events column (session/interjections.py), staged so a killed session leaves
+    no dataset;
   - keys: with the keyboard device one terminal reader serves feedback and lerobot's n / r / q controls.
 The residual clamp is the policy's (act_orpa's residual_clamp); it applies to every corrected action.
 """
@@ -112,9 +113,8 @@ def _run(
             root,
             video_files_size_in_mb=getattr(cfg.strategy, "target_video_file_size_mb", None),
         )
-        ctx.data.dataset = SessionFrames(
-            dataset, session_columns(robot, engine.feedback_at), set(dataset.features) - set(features)
-        )
+        columns = session_columns(robot, engine.feedback_at, lambda: engine.said)
+        ctx.data.dataset = SessionFrames(dataset, columns, set(dataset.features) - set(features))
         strategy = FeedbackEpisodicStrategy(cfg.strategy, events)
     device.connect()
     start = time.perf_counter()

@@ -6,19 +6,16 @@ from dataclasses import dataclass
 
 from lerobot.configs import PreTrainedConfig
 
-from lerobot_orpa.policies.frozen_base import FrozenACTConfig, PolicyConfigError
+from lerobot_orpa.policies.ee_correction import EndEffectorCorrectionConfig
+from lerobot_orpa.policies.frozen_base import PolicyConfigError
 
 FEEDBACK_MODES = ("discrete", "continuous")
 JOINT_OFFSETS = ("fixed", "tracking")
-NOTHING_TO_TRAIN = (
-    "act_ik has nothing to train: make a checkpoint with `python -m "
-    "lerobot_orpa.policies.act_ik.make_checkpoint` and evaluate it with lerobot-eval"
-)
 
 
 @PreTrainedConfig.register_subclass("act_ik")
 @dataclass
-class ActIkConfig(FrozenACTConfig):
+class ActIkConfig(EndEffectorCorrectionConfig):
     """Frozen ACT; feedback -> end-effector offset -> joint offset (IK at the current action) -> added.
 
     base_policy_path / base_config: the frozen ACT (see FrozenACTConfig; make_checkpoint writes one).
@@ -51,10 +48,3 @@ class ActIkConfig(FrozenACTConfig):
                 f"policy.offset_size={self.offset_size}, policy.rotation_size={self.rotation_size}; "
                 "give positive metres / radians"
             )
-
-    def get_optimizer_preset(self):
-        raise PolicyConfigError(NOTHING_TO_TRAIN)
-
-    @property
-    def action_delta_indices(self) -> None:
-        return None

@@ -8,18 +8,17 @@ The folder is written beside --out and moved into place at the end, so a failed 
 half-checkpoint at --out.
 """
 
-import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import draccus
 
-from lerobot_orpa.errors import OutputExistsError, run_cli
+from lerobot_orpa.errors import run_cli
 from lerobot_orpa.policies.act_ik.configuration_act_ik import ActIkConfig
 from lerobot_orpa.policies.act_ik.modeling_act_ik import ActIkPolicy
 from lerobot_orpa.policies.act_ik.processor_act_ik import make_act_ik_pre_post_processors
-from lerobot_orpa.policies.frozen_base import PolicyConfigError, act_config_from_dict
+from lerobot_orpa.policies.ee_correction import write_checkpoint
+from lerobot_orpa.policies.frozen_base import PolicyConfigError
 
 PROG = "python -m lerobot_orpa.policies.act_ik.make_checkpoint"
 
@@ -39,9 +38,6 @@ class MakeCheckpointConfig:
 
 
 def make_checkpoint(cfg: MakeCheckpointConfig) -> Path:
-    out = Path(cfg.out)
-    if out.exists() and any(out.iterdir()):
-        raise OutputExistsError(f"--out={out} exists and is not empty; give a new folder or remove it")
     config = ActIkConfig(
         base_policy_path=cfg.base,
         offset_size=cfg.offset_size,
@@ -50,23 +46,7 @@ def make_checkpoint(cfg: MakeCheckpointConfig) -> Path:
         joint_offset=cfg.joint_offset,
         device="cpu",
     )
-    base = act_config_from_dict(config.base_config)
-    config.input_features, config.output_features = base.input_features, base.output_features
-    policy = ActIkPolicy(config)
-    pre, post = make_act_ik_pre_post_processors(config)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    try:
-        policy.save_pretrained(tmp)
-        pre.save_pretrained(tmp)
-        post.save_pretrained(tmp)
-        if out.exists():
-            out.rmdir()
-        tmp.rename(out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return out
+    return write_checkpoint(cfg.out, config, ActIkPolicy, make_act_ik_pre_post_processors)
 
 
 @draccus.wrap()
