@@ -37,7 +37,7 @@ def test_vision_tier_quick_runs_end_to_end(tmp_path):
         benchmark=BenchmarkConfig(n_episodes=1),
     )
     done = pipeline(cfg)
-    assert set(done.values()) == {"ran"} and len(done) == 10
+    assert set(done.values()) == {"ran"} and len(done) == 11
     height, width = PRESETS[("vision", True)].image_size
     demos = LeRobotDataset("local/orpa_transfer_demos", root=out / "demos")
     assert demos.features["observation.images.top"]["shape"] == (height, width, 3)
@@ -46,4 +46,4 @@ def test_vision_tier_quick_runs_end_to_end(tmp_path):
     for name in ("corrective", "corrective_rot"):
         assert "observation.images.top" in LeRobotDataset(f"local/orpa_transfer_{name}", root=out / name).features
     rows = json.loads((out / "benchmark" / "results.json").read_text())["rows"]
-    assert len(rows) == 12 and {r["tier"] for r in rows} == {"vision"}  # 6 methods x (none, action_offset)
+    assert len(rows) == 16 and {r["tier"] for r in rows} == {"vision"}  # 8 methods x (none, action_offset)
