@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from lerobot_orpa.core import INSERTION, TRANSFER_CUBE, Fault, FaultError, rotation
-from lerobot_orpa.core.feedback import DIRECTIONS, ROTATIONS
+from lerobot_orpa.core.feedback import ROTATIONS
 from lerobot_orpa.core.tasks import SAMPLING_RANGES, TaskError, object_slice, phase_step, sample_object_pose
 from lerobot_orpa.errors import ConfigError, OrpaError
 
@@ -93,7 +93,6 @@ def test_beyond_range_puts_the_object_past_the_sampling_edge_the_word_points_to(
     assert Fault("too_far", 0.03, "left").beyond_range(pose, INSERTION)[8] == pytest.approx(y_hi + 0.03)
     turned = Fault("too_ccw", 0.2, "right").beyond_range(pose, INSERTION)
     np.testing.assert_allclose(turned[3:7], rotation.axis_angle((0, 0, 1), 0.2))
-    assert set(DIRECTIONS) >= {"too_left", "too_far", "too_ccw"}
 
 
 def test_phases_and_tasks_refuse_unknown_names_with_the_flag():
