@@ -15,7 +15,14 @@ from lerobot.policies.factory import make_pre_post_processors
 
 import lerobot_policy_act_orpa  # noqa: F401
 from factories import make_tiny_act
-from lerobot_orpa.core.feedback import DIRECTIONS, FEEDBACK_ARM, FEEDBACK_TOKEN, FEEDBACK_VECTOR, TOKEN_ID
+from lerobot_orpa.core.feedback import (
+    DIRECTIONS,
+    FEEDBACK_ARM,
+    FEEDBACK_TOKEN,
+    FEEDBACK_UTTERANCE,
+    FEEDBACK_VECTOR,
+    TOKEN_ID,
+)
 from lerobot_orpa.core.tasks import sample_object_pose
 from lerobot_orpa.errors import OutputExistsError
 from lerobot_orpa.kinematics import AlohaKinematics
@@ -260,3 +267,20 @@ def test_the_documented_make_checkpoint_command_writes_a_loadable_checkpoint(
     assert f"act_ik checkpoint written to {out}" in capsys.readouterr().out
     config = PreTrainedConfig.from_pretrained(out)
     assert config.type == "act_ik" and config.feedback_mode == "continuous"
+
+
+def test_a_word_said_again_moves_the_gripper_as_far_again_good_holds_and_clear_restores(checkpoints, demo_action):
+    """Numbered utterances compose: too_left twice is 4 cm, `good` keeps it, `none` is the base's action."""
+    policy = load(checkpoints["discrete"])
+
+    def said(word: str, utterance: int):
+        return corrected_joints(
+            policy, demo_action, **{FEEDBACK_TOKEN: TOKEN_ID[word], FEEDBACK_ARM: 1, FEEDBACK_UTTERANCE: utterance}
+        )
+
+    for utterance, word, times in ((1, "too_left", 1), (1, "too_left", 1), (2, "too_left", 2), (3, "good", 2)):
+        joints, _ = said(word, utterance)
+        moved = KIN.fk(joints, "left")[0] - KIN.fk(demo_action, "left")[0]
+        np.testing.assert_allclose(moved, -DIRECTIONS["too_left"][:3] * 0.02 * times, atol=0.004)
+    _, untouched = said("none", 4)
+    assert untouched

@@ -490,3 +490,111 @@ def test_size_noise_moves_only_the_said_components_and_only_in_training(base):
     torch.testing.assert_close(seen[-1], given)  # a discrete encoder reads no size: nothing drawn
     with pytest.raises(PolicyConfigError, match="policy.feedback_size_noise"):
         ActOrpaConfig(base_policy_path=str(base), feedback_size_noise=[0.01], device="cpu")
+
+
+@pytest.fixture
+def wide(base):
+    """An ORPA whose residual never reaches its clamp (a small head, a wide clamp), so sums show exactly."""
+    cfg = orpa_config(base, residual_clamp=[100.0])
+    policy = ActOrpaPolicy(cfg)
+    randomize_head(policy, 0.01)
+    pre, post = make_act_orpa_pre_post_processors(cfg)
+    return policy, pre, post
+
+
+def said(word: str, utterance: int, arm: str = "left") -> Feedback:
+    return (
+        Feedback(word, arm=arm, utterance=utterance)
+        if word in ("good", "none")
+        else Feedback.directional(word, 0.0, arm, utterance)
+    )
+
+
+def offsets_from_base(policy, pre, frames: list[dict], script: dict[int, Feedback]) -> list[torch.Tensor]:
+    """Each step's action minus the base's own, in normalized units, the feedback changing at the script's steps
+    and latched in between."""
+    policy.reset()
+    out, fb = [], Feedback()
+    for t, frame in enumerate(frames):
+        fb = script.get(t, fb)
+        action = policy.select_action(pre(with_feedback(frame, fb)))
+        out.append(action - policy.base_action())
+    return out
+
+
+def test_a_repeated_word_changes_the_next_action_again_by_as_much_again(wide):
+    """The same word said again (a new utterance number) asks for that correction once more on top; heard again
+    on later steps (the latched channel) it changes nothing."""
+    policy, pre, _ = wide
+    frames = observations(5)  # one chunk: steps 1-4 read the same chunk and context
+    once = offsets_from_base(policy, pre, frames, {1: said("too_left", 1)})
+    twice = offsets_from_base(policy, pre, frames, {1: said("too_left", 1), 3: said("too_left", 2)})
+    assert once[1].abs().max() > 1e-4
+    torch.testing.assert_close(twice[2], once[2], rtol=0, atol=0)
+    torch.testing.assert_close(twice[3], 2 * once[3], rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(twice[4], 2 * once[4], rtol=1e-5, atol=1e-6)
+
+
+def test_another_word_adds_its_own_correction_on_top_of_the_first(wide):
+    policy, pre, _ = wide
+    frames = observations(5)
+    left = offsets_from_base(policy, pre, frames, {1: said("too_left", 1)})
+    high = offsets_from_base(policy, pre, frames, {1: said("too_high", 1, arm="right")})
+    both = offsets_from_base(policy, pre, frames, {1: said("too_left", 1), 2: said("too_high", 2, arm="right")})
+    torch.testing.assert_close(both[3], left[3] + high[3], rtol=1e-5, atol=1e-6)
+
+
+def test_repeats_stay_within_the_residual_clamp_in_total(orpa):
+    policy, pre, post = orpa
+    frames = observations(12)
+    script = {t: said("too_left", t + 1) for t in range(12)}
+    offsets = offsets_from_base(policy, pre, frames, script)
+    limit = policy.residual_clamp / policy.action_scale
+    for offset in offsets:
+        assert (offset.abs() <= limit * (1 + 1e-6)).all()
+    assert any(torch.isclose(o.abs(), limit.expand_as(o)).any() for o in offsets)  # the sum did reach it
+
+
+def test_good_holds_the_correction_and_clear_restores_the_base_exactly(wide):
+    policy, pre, _ = wide
+    frames = observations(15)
+    held = offsets_from_base(policy, pre, frames, {1: said("too_left", 1)})
+    script = {1: said("too_left", 1), 3: said("good", 2), 7: said("none", 3)}
+    policy.reset()
+    fb = Feedback()
+    for t, frame in enumerate(frames):
+        fb = script.get(t, fb)
+        action = policy.select_action(pre(with_feedback(frame, fb)))
+        if 3 <= t < 7:  # `good`: the correction asked so far, unchanged, also on the next chunk (step 5 on)
+            torch.testing.assert_close(action - policy.base_action(), held[t], rtol=0, atol=0)
+            assert held[t].abs().max() > 1e-4
+        if t >= 7:  # cleared: the base's own action, bit for bit
+            assert torch.equal(action, policy.base_action())
+
+
+def test_the_correction_is_held_on_every_later_chunk_until_cleared(wide):
+    """A request stays asked after its chunk: every later chunk is corrected for it, read on that chunk."""
+    policy, pre, _ = wide
+    frames = observations(16)
+    offsets = offsets_from_base(policy, pre, frames, {0: said("too_far", 1, arm="right")})
+    assert all(o.abs().max() > 1e-4 for o in offsets)
+    assert not torch.equal(offsets[0], offsets[5])  # re-read on the new chunk, not a frozen vector
+
+
+def test_each_sample_of_a_batch_keeps_its_own_requests(wide):
+    policy, pre, _ = wide
+    frames = observations(4)
+    one = offsets_from_base(policy, pre, frames, {1: said("too_left", 1), 2: said("too_left", 2)})
+    policy.reset()
+    fb = [Feedback(), Feedback()]
+    for t, frame in enumerate(frames):
+        if t == 1:
+            fb = [said("too_left", 1), Feedback()]
+        if t == 2:
+            fb = [said("too_left", 2), said("too_left", 1)]
+        rows = [with_feedback(frame, f) for f in fb]
+        batch = pre({key: torch.stack([torch.as_tensor(r[key]) for r in rows]) for key in rows[0]})
+        action = policy.select_action(batch) - policy.base_action()
+        if t == 3:
+            torch.testing.assert_close(action[0], one[3][0], rtol=1e-5, atol=1e-6)  # said twice
+            torch.testing.assert_close(action[1], one[3][0] / 2, rtol=1e-4, atol=1e-6)  # said once

@@ -9,27 +9,32 @@ import subprocess
 import sys
 from pathlib import Path
 
+import draccus
+import gymnasium as gym
 import numpy as np
 import pytest
 import torch
 from lerobot.envs import make_env, make_env_pre_post_processors
 from lerobot.scripts.lerobot_eval import eval_policy
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.image import imread
 from safetensors.torch import load_file, save_file
 
 from factories import ROW_KEYS, make_tiny_act
 from lerobot_orpa.benchmark.config import METHODS, BenchmarkConfig, TaskCheckpoints
-from lerobot_orpa.benchmark.report import method_label
+from lerobot_orpa.benchmark.report import method_label, plot_success_vs_magnitude, success_vs_magnitude_figure
 from lerobot_orpa.benchmark.run import (
     MethodCheckpointError,
     _append_cell,
     _done_cells,
     directions_for,
     env_config,
+    evaluate_cell,
     load_method,
     read_method_config,
     run_benchmark,
 )
-from lerobot_orpa.benchmark.stats import binned_rates, wilson_interval
+from lerobot_orpa.benchmark.stats import binned_rates, success_by_size, wilson_interval
 from lerobot_orpa.core.feedback import ROTATIONS
 from lerobot_orpa.core.tasks import sample_object_pose
 from lerobot_orpa.envs import aloha_orpa
@@ -50,6 +55,7 @@ from lerobot_orpa.shard import ShardConfig
 from lerobot_orpa.sim import scripted_trajectory
 
 BIN = Path(sys.executable).parent
+CONFIGS = Path(__file__).parent.parent / "configs" / "benchmark"
 TASKS = {"AlohaTransferCube-v0": 7, "AlohaInsertion-v0": 14}
 
 
@@ -128,6 +134,103 @@ def test_magnitude_bins_count_each_episode_once():
     bins = binned_rates([0.02, 0.024, 0.026, 0.03], [True, False, True, True], edges)
     assert [b["n_episodes"] for b in bins] == [2, 2]
     assert [b["n_success"] for b in bins] == [1, 2]
+
+
+def test_success_by_size_bins_each_kind_of_word_in_its_own_unit():
+    episodes = [
+        {"unit": "m", "magnitude": m, "success": ok}
+        for m, ok in [(0.005, True), (0.02, True), (0.03, False), (0.07, False), (0.06, False)]
+    ] + [{"unit": "rad", "magnitude": 0.4, "success": True}]
+    sizes = success_by_size(episodes, {"m": (0.005, 0.07), "rad": (0.05, 0.5)}, 2)
+    assert set(sizes) == {"translation", "rotation"}
+    assert sizes["translation"]["unit"] == "m" and sizes["translation"]["edges"] == pytest.approx([0.005, 0.0375, 0.07])
+    assert [(b["n_episodes"], b["n_success"]) for b in sizes["translation"]["bins"]] == [(3, 2), (2, 0)]
+    assert sizes["translation"]["bins"][0]["success_rate"] == pytest.approx(2 / 3)
+    assert sizes["translation"]["bins"][1]["ci95"] == pytest.approx(list(wilson_interval(0, 2)))
+    assert sizes["rotation"]["edges"] == pytest.approx([0.05, 0.275, 0.5])
+    assert [(b["n_episodes"], b["n_success"]) for b in sizes["rotation"]["bins"]] == [(0, 0), (1, 1)]
+    assert "success_rate" not in sizes["rotation"]["bins"][0]  # an empty bin has no rate
+    assert set(success_by_size(episodes[:5], {"m": (0.005, 0.07), "rad": (0.05, 0.5)}, 2)) == {"translation"}
+
+
+def test_the_plot_legend_shows_every_method_name_whole(tmp_path):
+    """One panel, nine long method names: the saved PNG holds the panel and, below it, the whole legend."""
+    labels = [
+        method_label({"method": m.name, "feedback": m.feedback, "data_type": m.data_type, "operator": m.operator})
+        for m in METHODS.values()
+    ]
+    episodes = [
+        {"task": "AlohaTransferCube-v0", "condition": "action_offset", "unit": "m", "label": label,
+         "magnitude": 0.02 + 0.001 * k, "success": k % 2 == 0}
+        for label in labels for k in range(10)
+    ]  # fmt: skip
+    ranges = {"m": (0.02, 0.03), "rad": (0.15, 0.3)}
+    fig, _ = success_vs_magnitude_figure(episodes, ranges, 4)
+    legend = fig.legends[0]
+    assert [t.get_text() for t in legend.get_texts()] == labels
+    extent = legend.get_window_extent(FigureCanvasAgg(fig).get_renderer())  # pixels at the saved dpi (100)
+    plot_success_vs_magnitude(episodes, ranges, 4, tmp_path / "plot.png")
+    height, width, _ = imread(tmp_path / "plot.png").shape
+    assert width >= extent.width and height >= fig.bbox.height + extent.height
+
+
+def test_wide_sizes_is_the_state_table_with_faults_on_both_sides_of_the_corrective_data():
+    """configs/benchmark/wide_sizes.yaml is state.yaml with the documented flags, and its faults fall in
+    bins below, around and above the corrective data's 2-3 cm."""
+    wide = draccus.parse(BenchmarkConfig, config_path=CONFIGS / "wide_sizes.yaml", args=[])
+    flags = [
+        "--magnitude_min=0.005",
+        "--magnitude_max=0.07",
+        "--rotation_magnitude_min=0.05",
+        "--rotation_magnitude_max=0.5",
+        "--magnitude_bins=6",
+        "--output_dir=outputs/benchmark/wide_sizes",
+    ]
+    assert wide == draccus.parse(BenchmarkConfig, config_path=CONFIGS / "state.yaml", args=flags)
+    assert wide.conditions == ["action_offset", "perception_offset", "object_shift"]
+    failure = FailureConfig(
+        condition="object_shift",
+        directions=wide.directions,
+        magnitude_min=wide.magnitude_min,
+        magnitude_max=wide.magnitude_max,
+    )
+    sizes = [draw_episode(failure, "AlohaTransferCube-v0", wide.seed + k).fault.size for k in range(200)]
+    sizes_by_bin = success_by_size(
+        [{"unit": "m", "magnitude": m, "success": True} for m in sizes],
+        {"m": (wide.magnitude_min, wide.magnitude_max)},
+        wide.magnitude_bins,
+    )["translation"]["bins"]
+    assert all(b["n_episodes"] >= 20 for b in sizes_by_bin)
+    assert sizes_by_bin[0]["magnitude"][1] < 0.02 and sizes_by_bin[-1]["magnitude"][0] > 0.03
+
+
+def test_an_episodes_words_are_what_the_env_counted_at_its_end(checkpoints, tmp_path):
+    """The closed-loop operator (--operator.repeat_every), 3 episodes in batches of 2 (the last on a 2-env
+    batch): each episode's n_feedback is the env's info["n_feedback"] when its own actions are replayed on its
+    seed in a fresh env. Seeds 100003-100005 fault the left, left, right arm: judged 40 steps before its grasp
+    (no sight_steps), only the right arm is spoken to within 100 steps."""
+    task = "AlohaTransferCube-v0"
+    operator = OperatorConfig(sight_steps=0, repeat_every=3)
+    cfg = BenchmarkConfig(quick=True, n_episodes=3, batch_size=2, seed=100_003, operator=operator)
+    env_cfg = env_config(cfg, task, "action_offset", METHODS["act"], None, tmp_path / "cache")
+    policy_cfg = read_method_config(checkpoints[task]["act"], "act", METHODS["act"])
+    policy, pre, post = load_method(checkpoints[task]["act"], policy_cfg, "cpu", env_cfg)
+    metrics, _ = evaluate_cell(cfg, task, "action_offset", "act", policy, pre, post, env_cfg, tmp_path, range(3))
+    env = make_env(env_cfg, n_envs=2)["aloha_orpa"][0]
+    env_pre, env_post = make_env_pre_post_processors(env_cfg, policy.config)
+    data = eval_policy(
+        env, policy, env_pre, env_post, pre, post, n_episodes=3, return_episode_data=True, start_seed=cfg.seed
+    )["episodes"]
+    env.close()
+    counted = []
+    replay = gym.make(env_cfg.gym_id, **env_cfg.gym_kwargs)
+    for k in range(3):
+        replay.reset(seed=cfg.seed + k)
+        for action in data["action"][data["episode_index"] == k][:-1]:  # the last one is lerobot's padding
+            *_, info = replay.step(action.numpy())
+        counted.append(info["n_feedback"])
+    assert metrics["n_feedback"] == counted
+    assert len(set(counted)) > 1, counted  # episodes that differ, so an episode given another's count shows
 
 
 def test_only_translation_rotation_methods_get_rotation_words():
@@ -281,6 +384,43 @@ def test_quick_benchmark_writes_every_cell(checkpoints, tmp_path):
     shifted = [e for e in episodes if e["condition"] != "none"]
     assert all(0.02 <= e["magnitude"] <= 0.03 for e in shifted if e["unit"] == "m")
     assert not any(e["unit"] == "rad" for e in shifted if not METHODS[e["method"]].rotation)
+    # Words per episode: the operator's utterances, from the env, 0 where nothing went wrong.
+    assert all(e["n_feedback"] == 0 for e in episodes if e["condition"] == "none")
+    assert any(e["n_feedback"] > 0 for e in shifted)
+    by_cell = {}
+    for e in episodes:
+        by_cell.setdefault((e["task"], e["label"], e["condition"]), []).append(e)
+    for r in rows:
+        eps = by_cell[(r["task"], method_label(r), r["condition"])]
+        assert r["words_per_episode"] == pytest.approx(np.mean([e["n_feedback"] for e in eps]))
+        # Success per bin of the fault's size (2 bins with --quick), each kind of word in its own unit.
+        if r["condition"] == "none":
+            assert "by_size" not in r
+            continue
+        units = {e["unit"] for e in eps}
+        assert set(r["by_size"]) == {{"m": "translation", "rad": "rotation"}[u] for u in units}
+        for kind, (unit, lo, hi) in {"translation": ("m", 0.02, 0.03), "rotation": ("rad", 0.15, 0.3)}.items():
+            if kind not in r["by_size"]:
+                continue
+            sizes = r["by_size"][kind]
+            assert sizes["unit"] == unit and sizes["edges"] == pytest.approx([lo, (lo + hi) / 2, hi])
+            drawn = [e for e in eps if e["unit"] == unit]
+            assert sum(b["n_episodes"] for b in sizes["bins"]) == len(drawn)
+            assert sum(b["n_success"] for b in sizes["bins"]) == sum(e["success"] for e in drawn)
+            for b in sizes["bins"]:
+                inside = [e for e in drawn if b["magnitude"][0] <= e["magnitude"] <= b["magnitude"][1]]
+                assert b["n_episodes"] == len(inside)
+                if inside:
+                    assert b["success_rate"] == b["n_success"] / b["n_episodes"]
+                    assert b["ci95"] == pytest.approx(list(wilson_interval(b["n_success"], b["n_episodes"])))
+    # table.txt: every failure condition the env offers, on by default, and the words per episode of each cell.
+    table = (out / "table.txt").read_text().splitlines()
+    header = [h.strip() for h in table[0].split("|")[1:]]
+    assert header == [f"{short}/{c}" for short in ("Transfer", "Insertion") for c in conditions]
+    words = table[table.index("") + 1 :]
+    act = next(line for line in words if line.startswith("ACT "))
+    act_words = [r["words_per_episode"] for r in rows if r["method"] == "ACT"]
+    assert [float(x) for x in act.split("|")[1:]] == pytest.approx(act_words, abs=0.005)
 
 
 @pytest.mark.slow

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from lerobot_orpa.core import INSERTION, TRANSFER_CUBE, Fault, FaultError, rotation
-from lerobot_orpa.core.feedback import ROTATIONS
+from lerobot_orpa.core.feedback import ROTATIONS, TOKEN_ID
+from lerobot_orpa.core.ledger import FeedbackLedger, Request
 from lerobot_orpa.core.tasks import SAMPLING_RANGES, TaskError, object_slice, phase_step, sample_object_pose
 from lerobot_orpa.errors import ConfigError, OrpaError
 
@@ -101,3 +102,25 @@ def test_phases_and_tasks_refuse_unknown_names_with_the_flag():
         phase_step(TRANSFER_CUBE, "wave")
     with pytest.raises(ConfigError, match="--task='AlohaJuggle-v0' is an unknown task"):
         sample_object_pose("AlohaJuggle-v0", np.random.default_rng(0))
+
+
+def test_the_ledger_counts_new_utterances_holds_on_good_and_clears_on_none():
+    ledger = FeedbackLedger()
+    left, high = TOKEN_ID["too_left"], TOKEN_ID["too_high"]
+    zeros = np.zeros(6)
+    assert ledger.hear(left, zeros, 1, 1)
+    assert not ledger.hear(left, zeros, 1, 1)  # the latched channel repeats it: nothing new
+    assert ledger.hear(left, zeros, 1, 2)  # said again
+    assert ledger.hear(high, zeros, 2, 3)
+    assert ledger.requests == {Request(left, 1, (0.0,) * 6): 2, Request(high, 2, (0.0,) * 6): 1}
+    assert not ledger.hear(TOKEN_ID["good"], zeros, 0, 4)
+    assert sum(ledger.requests.values()) == 3
+    assert ledger.hear(TOKEN_ID["none"], zeros, 0, 5)
+    assert ledger.requests == {}
+
+
+def test_a_channel_that_numbers_no_utterances_replaces_the_request_instead():
+    ledger = FeedbackLedger()
+    ledger.hear(TOKEN_ID["too_left"], np.zeros(6), 1, 0)
+    ledger.hear(TOKEN_ID["too_far"], np.zeros(6), 1, 0)
+    assert ledger.requests == {Request(TOKEN_ID["too_far"], 1, (0.0,) * 6): 1}

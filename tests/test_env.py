@@ -17,7 +17,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import lerobot_policy_act_orpa  # noqa: F401  (registers the env)
-from lerobot_orpa.core.feedback import ARM_ID, DIRECTIONS, ROTATIONS, TOKEN_ID, TRANSLATIONS
+from lerobot_orpa.core.feedback import ARM_ID, DIRECTIONS, ROTATIONS, TOKEN_ID, TRANSLATIONS, VOCAB
 from lerobot_orpa.core.tasks import SAMPLING_RANGES
 from lerobot_orpa.envs import AlohaOrpaEnv
 from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
@@ -51,7 +51,7 @@ def test_check_env_passes(condition, task, obs_type):
     env = gym.make(f"gym_aloha_orpa/{task}", obs_type=obs_type, failure={"condition": condition}, **SMALL)
     check_env(env.unwrapped)
     obs, _ = env.reset(seed=0)
-    assert set(obs) >= {"agent_pos", "feedback.token", "feedback.vector", "feedback.arm"}
+    assert set(obs) >= {"agent_pos", "feedback.token", "feedback.vector", "feedback.arm", "feedback.utterance"}
     assert ("environment_state" in obs) == (obs_type == "state")
     assert ("pixels" in obs) == (obs_type != "state")
     frame = env.render()
@@ -193,12 +193,15 @@ def test_the_faults_undo_runs_the_arm_where_the_command_alone_would():
 
 
 def test_operator_discrete_mode_noise_and_repeat():
+    """The closed-loop operator says the fault's word again every repeat_every steps while it persists, until the
+    grasp; going in, the arm pushed 2.9 cm close is also seen 2-3 cm left, and named so (test_operator_loop.py)."""
     op = OperatorConfig(mode="discrete", repeat_every=5, noise_std=0.001)
     env = make("action_offset", directions=["too_close"], arm="right", operator=op)
     changes = _run_scripted(env, seed=1, steps=160)
-    assert [c[1] for c in changes] == [TOKEN_ID["too_close"]]
+    assert changes[0][1] == TOKEN_ID["too_close"]
     np.testing.assert_array_equal(changes[0][2], np.zeros(6))  # discrete: no vector
-    assert env.operator.n_feedback > 1  # restated while the error persisted, until the grasp
+    said = env.operator.utterances
+    assert [w for s, w in said if s < 120] == ["too_close"] * 16 and said[-1][0] <= 131  # every 5 steps from 40
 
 
 def test_operator_with_sight_steps_speaks_once_an_error_has_lasted_that_long():
@@ -490,13 +493,23 @@ SPY = textwrap.dedent(
     """
     import json, sys
     if __name__ == "__main__":  # forkserver workers re-import this file
+        import gymnasium as gym
         import lerobot_orpa.policies.act_ik.modeling_act_ik as m
-        log = open(sys.argv.pop(1), "w")
+        path = sys.argv.pop(1)
+        log, infos = open(path, "w"), open(path + ".info", "w")
         select = m.ActIkPolicy.select_action
         def spy(self, batch):
             log.write(json.dumps({k: batch[k].tolist() for k in batch if "feedback" in k}) + "\\n")
             return select(self, batch)
         m.ActIkPolicy.select_action = spy
+        def spy_vector(step):  # the merged info lerobot-eval's rollout gets from the vector env
+            def spied(self, actions):
+                out = step(self, actions)
+                infos.write(json.dumps({k: out[4][k].tolist() for k in ("utterances", "n_feedback")}) + "\\n")
+                return out
+            return spied
+        for cls in (gym.vector.SyncVectorEnv, gym.vector.AsyncVectorEnv):
+            cls.step = spy_vector(cls.step)
         from lerobot.scripts.lerobot_eval import main
         main()
     """
@@ -573,6 +586,15 @@ def test_feedback_reaches_select_action_through_lerobot_eval(act_ik_checkpoint, 
     for e in range(2):
         assert (tokens[first[e] :, e] == spoken[e]).all() and (tokens[: first[e], e] == 0).all()
     assert np.array(batches[-1]["observation.feedback.vector"]).shape == (2, 6)
+    # Utterance 1, numbered in the observation; info's (step, word) survives the vector env and the rollout. The
+    # batch before step k + 1 holds the observation after step k.
+    numbers = np.array([b["observation.feedback.utterance"] for b in batches])[..., 0]
+    infos = [json.loads(line) for line in Path(f"{log}.info").read_text().splitlines()]
+    assert len(infos) == 115
+    for e in range(2):
+        assert (numbers[: first[e], e] == 0).all() and (numbers[first[e] :, e] == 1).all()
+        assert infos[-1]["utterances"][e] == [[int(first[e]), VOCAB[spoken[e]]]] and infos[-1]["n_feedback"][e] == 1
+        assert infos[first[e] - 2]["utterances"][e] == []  # infos[k] is step k + 1's
 
 
 SAID_SPY = textwrap.dedent(

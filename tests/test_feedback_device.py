@@ -34,7 +34,7 @@ from lerobot_orpa.devices.socket_device import SocketFeedbackDevice
 from lerobot_orpa.errors import ConfigError
 from lerobot_orpa.language import parse_feedback
 
-STEPS = MagnitudeSteps(translation_step=0.01, rotation_step=0.05, max_steps=4, shift_steps=3)
+STEPS = MagnitudeSteps(translation_step=0.01, rotation_step=0.05, shift_steps=3)
 
 
 def test_keymap_covers_every_word_and_leaves_lerobots_keys_alone():
@@ -42,31 +42,72 @@ def test_keymap_covers_every_word_and_leaves_lerobots_keys_alone():
     assert not set(KEYMAP) & set(RECORDING_KEYS)
 
 
-def test_repeats_and_shift_set_the_magnitude_and_a_new_word_restarts():
+def test_each_press_of_a_word_says_one_step_and_shift_says_shift_steps_whatever_came_before():
     keys = KeyFeedback(STEPS)
-    keys.press("a")
-    np.testing.assert_allclose(keys.feedback.vector, DIRECTIONS["too_left"] * 0.01)
-    keys.press("a")
-    np.testing.assert_allclose(keys.feedback.vector, DIRECTIONS["too_left"] * 0.02)
-    keys.press("A")  # +3 steps, capped at max_steps=4
-    np.testing.assert_allclose(keys.feedback.vector, DIRECTIONS["too_left"] * 0.04)
-    keys.press("c")  # a rotation restarts at one rotation step
-    assert keys.feedback.token == "too_cw"
-    np.testing.assert_allclose(keys.feedback.vector, DIRECTIONS["too_cw"] * 0.05)
+    first = keys.press("a", NO_FEEDBACK)
+    np.testing.assert_allclose(first.vector, DIRECTIONS["too_left"] * 0.01)
+    again = keys.press("a", first)  # the policy adds the repeat up; the press itself is one step again
+    np.testing.assert_allclose(again.vector, DIRECTIONS["too_left"] * 0.01)
+    np.testing.assert_allclose(keys.press("A", again).vector, DIRECTIONS["too_left"] * 0.03)  # Shift: 3 steps
+    cw = keys.press("c", again)  # a rotation word: one rotation step
+    assert cw.token == "too_cw"
+    np.testing.assert_allclose(cw.vector, DIRECTIONS["too_cw"] * 0.05)
 
 
-def test_arm_keys_apply_to_the_current_word_and_clear_drops_everything():
+def test_arm_keys_say_the_word_in_force_again_for_their_arm_and_clear_says_none():
     keys = KeyFeedback(STEPS)
-    keys.press("2")
-    keys.press("h")
-    assert (keys.feedback.token, keys.feedback.arm) == ("too_high", 2)
-    keys.press("1")
-    assert keys.feedback.arm == 1
-    keys.press("g")
-    assert keys.feedback.token == "good" and not keys.feedback.vector.any()
-    keys.press("space")
-    assert keys.feedback is NO_FEEDBACK
-    assert keys.press("z") is False
+    assert keys.press("2", NO_FEEDBACK) is None  # nothing in force: only the arm of the next word
+    high = keys.press("h", NO_FEEDBACK)
+    assert (high.token, high.arm) == ("too_high", 2)
+    moved = keys.press("1", high)
+    assert (moved.token, moved.arm) == ("too_high", 1)
+    np.testing.assert_array_equal(moved.vector, high.vector)
+    good = keys.press("g", moved)
+    assert (good.token, good.arm) == ("good", 1) and not good.vector.any()
+    assert keys.press("space", good) is NO_FEEDBACK
+    with pytest.raises(ValueError, match="'z' is not a feedback key"):
+        keys.press("z", NO_FEEDBACK)
+
+
+def test_every_press_of_a_word_good_or_clear_key_is_a_new_utterance_numbered_in_the_episode():
+    device = KeyboardFeedbackDevice(STEPS)
+    device.start_episode(0)
+    assert device.poll(0).utterance == 0
+    seen = []
+    for step, key in enumerate(["a", None, "a", "space", "space", "1", "g", "2", "z"], 1):
+        if key is not None:
+            device.press(key)
+        feedback = device.poll(step)
+        seen.append((feedback.token, feedback.arm, feedback.utterance))
+    assert seen == [
+        ("too_left", 0, 1),
+        ("too_left", 0, 1),  # held: the same utterance
+        ("too_left", 0, 2),  # the same key again: a new utterance
+        ("none", 0, 3),
+        ("none", 0, 4),  # a clear key again is one too
+        ("none", 0, 4),  # an arm key with nothing in force says nothing
+        ("good", 1, 5),  # ... but picks the arm of the next word
+        ("good", 2, 6),  # an arm key with a word in force says it again for that arm
+        ("good", 2, 6),  # an unmapped key says nothing
+    ]
+    device.start_episode(1)
+    assert device.poll(0) is NO_FEEDBACK and NO_FEEDBACK.utterance == 0
+    device.press("d")
+    assert (device.poll(1).token, device.poll(2).utterance) == ("too_right", 1)  # numbered from 1 again
+
+
+def test_utterances_said_within_one_step_reach_the_policy_at_successive_steps_in_order():
+    device = KeyboardFeedbackDevice(STEPS)
+    device.start_episode(0)
+    for key in ("a", "a", "h"):
+        device.press(key)
+    seen = [device.poll(step) for step in range(4)]
+    assert [(f.token, f.utterance) for f in seen] == [
+        ("too_left", 1),
+        ("too_left", 2),
+        ("too_high", 3),
+        ("too_high", 3),
+    ]
 
 
 def test_recording_keys_set_lerobots_events_not_feedback():
@@ -87,24 +128,57 @@ def test_scripted_events_apply_at_their_step_and_episode(tmp_path):
             json.dumps(e)
             for e in [
                 {"step": 3, "token": "too_far", "magnitude": 0.03, "arm": "right"},
-                {"step": 5, "key": "w"},  # a repeat of the same word: one step more
+                {"step": 5, "key": "w"},  # the same word again: a new utterance of one step, same arm
                 {"step": 7, "token": "none"},
                 {"episode": 1, "step": 0, "token": "good"},
             ]
         )
     )
-    device = make_feedback_device(ScriptedFeedbackDeviceConfig(path=str(path), max_steps=10))
+    device = make_feedback_device(ScriptedFeedbackDeviceConfig(path=str(path)))
     device.connect()
     device.start_episode(0)
     seen = [device.poll(s) for s in range(9)]
     assert [f.token for f in seen] == ["none"] * 3 + ["too_far"] * 4 + ["none"] * 2
+    assert [f.utterance for f in seen] == [0] * 3 + [1] * 2 + [2] * 2 + [3] * 2
     np.testing.assert_allclose(seen[3].vector, [0, 0.03, 0, 0, 0, 0], atol=1e-7)
-    np.testing.assert_allclose(seen[5].vector, [0, 0.04, 0, 0, 0, 0], atol=1e-7)
-    assert seen[3].arm == 2
+    np.testing.assert_allclose(seen[5].vector, [0, 0.01, 0, 0, 0, 0], atol=1e-7)
+    assert seen[3].arm == seen[5].arm == 2
     device.start_episode(1)
-    assert device.poll(0).token == "good"
+    assert (device.poll(0).token, device.poll(1).utterance) == ("good", 1)
     device.start_episode(2)
-    assert device.poll(100).token == "none"  # the episode-less events ran again, ending in a clear
+    late = [device.poll(100) for _ in range(4)]  # the episode-less events ran again, one utterance a poll
+    assert [(f.token, f.utterance) for f in late] == [("too_far", 1), ("too_far", 2), ("none", 3), ("none", 3)]
+
+
+def test_a_repeated_scripted_event_is_a_new_utterance():
+    events = parse_events(
+        "\n".join(
+            json.dumps(e)
+            for e in [
+                {"step": 1, "token": "too_left", "magnitude": 0.02, "arm": "left"},
+                {"step": 3, "token": "too_left", "magnitude": 0.02, "arm": "left"},  # said again, word for word
+                {"step": 5, "key": "a"},
+                {"step": 7, "text": "too left"},
+                {"step": 9, "text": "gibberish"},  # not understood: no utterance
+                {"step": 10, "key": "2"},  # a word in force: said again for the right arm, as it was said
+                {"step": 11, "token": "none"},
+                {"step": 12, "token": "none"},
+            ]
+        ),
+        "events.jsonl",
+        STEPS,
+    )
+    device = ScriptedFeedbackDevice(events=events, steps=STEPS)
+    device.start_episode(0)
+    seen = [device.poll(step) for step in range(14)]
+    assert [f.utterance for f in seen] == [0, 1, 1, 2, 2, 3, 3, 4, 4, 4, 5, 6, 7, 7]
+    np.testing.assert_array_equal(seen[3].vector, seen[1].vector)
+    assert seen[3].arm == seen[1].arm == 1
+    np.testing.assert_allclose(seen[5].vector, DIRECTIONS["too_left"] * 0.01)  # one key step, for the left arm
+    assert seen[5].arm == 1 and seen[7].token == parse_feedback("too left").token
+    assert (seen[10].token, seen[10].arm) == (seen[7].token, 2)
+    np.testing.assert_array_equal(seen[10].vector, seen[7].vector)
+    assert [f.token for f in seen[11:]] == ["none"] * 3
 
 
 @pytest.mark.parametrize(
@@ -136,7 +210,7 @@ def test_missing_events_file_names_the_flag(tmp_path):
     [
         ({"path": ""}, "--feedback.path is empty"),
         ({"path": "events.jsonl", "translation_step": 0.0}, "--feedback.translation_step"),
-        ({"path": "events.jsonl", "max_steps": 4, "shift_steps": 5}, "--feedback.shift_steps <= --feedback.max_steps"),
+        ({"path": "events.jsonl", "shift_steps": 0}, "--feedback.shift_steps=0; give the steps Shift"),
     ],
 )
 def test_bad_device_flags_are_refused_as_the_config_is_built(kw, match):
@@ -293,6 +367,36 @@ def test_the_socket_reader_survives_any_bytes_and_names_the_peer_and_line(caplog
         device.disconnect()
 
 
+def _wait_for_utterance(device, utterance, timeout=5.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        feedback = device.poll(0)
+        if feedback.utterance >= utterance:
+            return feedback
+        time.sleep(0.01)
+    raise AssertionError(f"no utterance {utterance} within {timeout} s")
+
+
+def test_a_repeated_socket_message_is_a_new_utterance():
+    device = make_feedback_device(SocketFeedbackDeviceConfig(port=0))
+    device.connect()
+    device.start_episode(0)
+    line = json.dumps({"token": "too_close", "magnitude": 0.02}).encode() + b"\n"
+    try:
+        with socket.create_connection(("127.0.0.1", device.port)) as client:
+            client.sendall(line)
+            first = _wait_for_utterance(device, 1)
+            client.sendall(line + line)  # the same message twice, at once: two more utterances
+            second = _wait_for_utterance(device, 2)
+            third = _wait_for_utterance(device, 3)
+        assert [f.utterance for f in (first, second, third)] == [1, 2, 3]
+        for feedback in (first, second, third):
+            assert feedback.token == "too_close"
+            np.testing.assert_allclose(feedback.vector, DIRECTIONS["too_close"] * 0.02, atol=1e-7)
+    finally:
+        device.disconnect()
+
+
 class BrokenDevice(ScriptedFeedbackDevice):
     """A source that dies at step 4 (as a lost terminal or a crashed front end would)."""
 
@@ -379,8 +483,10 @@ def test_a_sentence_not_understood_changes_nothing_is_said_and_logged_with_its_r
         type_keys(device, "t", "gibberish", "enter")
     assert device.poll(1) is before and device.said == ["gibberish"]
     assert f"did not understand 'gibberish' ({parsed.reason})" in caplog.text
-    type_keys(device, "h")  # the key state went on untouched: a repeat grows the word
-    np.testing.assert_allclose(device.poll(2).vector, DIRECTIONS["too_high"] * 0.02)
+    type_keys(device, "h")  # the key state went on untouched: the next press is the second utterance
+    again = device.poll(2)
+    assert (again.token, again.arm, again.utterance) == ("too_high", 0, 2)
+    np.testing.assert_allclose(again.vector, DIRECTIONS["too_high"] * 0.01)
 
 
 def test_scripted_text_events_are_parsed_when_read_and_recorded_as_said():

@@ -700,3 +700,48 @@ def test_workers_skip_importing_the_script_unless_asked(tmp_path, import_main):
     proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stderr
     assert log.read_text().split() == ["__main__"] + (["__mp_main__"] * 2 if import_main else [])
+
+
+def test_object_shift_moves_the_object_where_the_demo_misses_it_and_targets_the_replanned_demo(demo, kin, tmp_path):
+    """The object lies 3 cm right of the demo's pose, so the demo's gripper ends too left of it: labelled
+    `too_left`; the target is the demo planned for where the cube lies, and the action-only episode observes that
+    plan run."""
+    kw = dict(
+        episodes_per_demo=3,
+        good_fraction=1 / 3,
+        seed=2,
+        directions=["too_left"],
+        magnitude_min=0.03,
+        magnitude_max=0.03,
+        arm="right",
+        object_shift=True,
+        action_only_fraction=0.5,
+    )
+    root = perturb(cfg_for(demo, tmp_path / "o", **kw))
+    _, col = columns(root)
+    _, src = columns_of_demo(demo)
+    pose = np.asarray(records(root)[0]["object_pose"])
+    moved = Fault("too_right", 0.03, "right").displace(pose, TASK)
+    replanned = scripted_trajectory(TASK, moved)
+    for rec in records(root):
+        frames = col["episode_index"] == rec["episode_index"]
+        if rec["word"] == "good":
+            np.testing.assert_array_equal(col["action"][frames], src["action"])
+            continue
+        np.testing.assert_array_equal(col[PERTURBED_ACTION][frames], src["action"])  # the base's own actions
+        np.testing.assert_allclose(col["action"][frames], replanned, atol=1e-6)
+        np.testing.assert_allclose(col["observation.environment_state"][frames][0], moved, atol=1e-6)
+        assert_moved_as_word(grip_delta(kin, src["action"], replanned, "right", GRASP), "too_left", 0.03, rel=0.3)
+        run = AlohaSim(TASK)  # action-only: the re-planned demo run; else the demo's miss
+        run.reset(moved)
+        for t, action in enumerate(replanned if rec["mode"] == "kinematic" else src["action"]):
+            if t in (0, 150, GRASP):
+                np.testing.assert_allclose(col["observation.state"][frames][t], run.qpos(), atol=1e-5)
+            run.step(action)
+
+
+def test_object_shift_is_one_error_kind_a_dataset(demo, tmp_path):
+    with pytest.raises(ConfigError, match="--object_shift=true"):
+        cfg_for(demo, tmp_path / "o", object_shift=True, perceived_env_state=True)
+    with pytest.raises(ConfigError, match="lerobot-orpa-merge"):
+        cfg_for(demo, tmp_path / "o", object_shift=True, execution_fraction=0.5)

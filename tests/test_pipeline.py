@@ -114,6 +114,7 @@ def test_commands_chain_each_stage_to_the_next(tmp_path):
     assert [s.name for s in stages] == [
         "demos",
         "act",
+        "corrective_execution",
         "corrective",
         "corrective_rot",
         "orpa_discrete",
@@ -127,10 +128,24 @@ def test_commands_chain_each_stage_to_the_next(tmp_path):
     demos = _stage(stages, "demos").command()
     assert f"--root={tmp_path / 'out' / 'demos'}" in demos and "--num_episodes=3" in demos
     assert _stage(stages, "act").command is None  # a given checkpoint is used, never retrained
-    corrective = _stage(stages, "corrective").command()
+    corrective = _stage(stages, "corrective_execution").command()
     assert corrective[1].endswith("configs/perturb/transfer_state.yaml") and Path(corrective[1][14:]).is_file()
     assert not any(a.startswith(("--magnitude_min", "--mode")) for a in corrective)  # unset: the yaml's
     assert f"--source.root={tmp_path / 'out' / 'demos'}" in corrective
+    assert "--seed=0" in corrective and "--execution_fraction=1.0" in corrective
+    parts = tmp_path / "out" / "corrective_parts"
+    merge = _stage(stages, "corrective").command()
+    assert merge[0].endswith("lerobot-orpa-merge")
+    assert f"--shards=[{parts / 'execution'}]" in merge and f"--root={tmp_path / 'out' / 'corrective'}" in merge
+    kinds = CorrectiveConfig(errors=["execution", "perception", "object"])
+    mixed = build(resolve(PipelineConfig(quick=True, output_dir=str(tmp_path / "out"), corrective=kinds)))
+    perception = _stage(mixed, "corrective_perception").command()
+    assert "--seed=1" in perception and perception[-2:] == ["--execution_fraction=0", "--perceived_env_state=true"]
+    objects = _stage(mixed, "corrective_object").command()  # an object moves along the table only
+    assert "--seed=2" in objects and "--object_shift=true" in objects
+    assert "--directions=[too_left,too_right,too_far,too_close]" in objects
+    merge = _stage(mixed, "corrective").command()
+    assert f"--shards=[{parts / 'execution'},{parts / 'perception'},{parts / 'object'}]" in merge
     orpa = _stage(stages, "orpa_continuous").command()
     assert f"--policy.base_policy_path={act}" in orpa and "--policy.feedback_mode=continuous" in orpa
     assert f"--dataset.root={tmp_path / 'out' / 'corrective'}" in orpa
@@ -161,7 +176,8 @@ def test_commands_chain_each_stage_to_the_next(tmp_path):
         "ik_continuous": str(tmp_path / "out/act_ik_continuous"),
         "olaf": str(tmp_path / "out/act_olaf"),
     }
-    assert bench_cfg["conditions"] == ["action_offset"] and bench_cfg["quick"] is True
+    assert bench_cfg["conditions"] == ["action_offset", "perception_offset", "object_shift"]
+    assert bench_cfg["quick"] is True
     olaf = _stage(stages, "act_olaf").command()
     assert olaf[1:3] == ["-m", "lerobot_orpa.policies.act_olaf.make_checkpoint"]
     assert olaf[3:] == [f"--base={act}", f"--out={tmp_path / 'out' / 'act_olaf'}"]  # OLAF's own step sizes
@@ -218,16 +234,17 @@ def test_failed_stage_leaves_no_marker_and_no_output(tmp_path):
     cfg = resolve(
         PipelineConfig(
             output_dir=str(out),
-            stop_after="corrective",
+            stop_after="corrective_execution",
             demos=DemosConfig(repo_id="local/toy_demos"),
             act=ActConfig(path=str(act)),
             corrective=CorrectiveConfig(args=["--arm=middle"]),
         )
     )
-    with pytest.raises(StageError, match=r"corrective failed \(exit 1\).*logs/corrective.log"):
+    with pytest.raises(StageError, match=r"corrective_execution failed \(exit 1\).*logs/corrective_execution.log"):
         run_pipeline(cfg, build(cfg))
-    assert "--arm='middle'" in (out / "logs" / "corrective.log").read_text()  # perturb's own error, logged
-    assert not (out / "corrective").exists() and not (out / MARKERS / "corrective.json").exists()
+    assert "--arm='middle'" in (out / "logs" / "corrective_execution.log").read_text()  # perturb's own error
+    part = out / "corrective_parts" / "execution"
+    assert not part.exists() and not (out / MARKERS / "corrective_execution.json").exists()
 
 
 def _snapshot(root: Path) -> dict:
@@ -281,6 +298,12 @@ def test_quick_pipeline_outputs_feed_the_next_stage(quick_run):
     corrective = LeRobotDataset("local/orpa_transfer_corrective", root=out / "corrective")
     assert corrective.features["observation.perturbed_action"]["shape"] == (14,)  # one row a frame
     assert "observation.feedback.token" in corrective.features
+    kinds = [json.loads(line) for line in (out / "corrective/meta/orpa_episodes.jsonl").read_text().splitlines()]
+    assert {(r["perceived_env_state"], r["object_shift"]) for r in kinds} == {
+        (False, False),
+        (True, False),
+        (False, True),
+    }
     records = (out / "corrective_rot/meta/orpa_episodes.jsonl").read_text().splitlines()
     rot_words = {json.loads(line)["word"] for line in records}
     assert rot_words and rot_words <= {"good", *DIRECTIONS}
@@ -320,14 +343,14 @@ def test_quick_pipeline_outputs_feed_the_next_stage(quick_run):
             ("ACT+IK", "continuous", t),
             ("ACT+OLAF", "--", t),
         ]
-        for c in ("none", "action_offset")
+        for c in ("none", "action_offset", "perception_offset", "object_shift")
     }
     for row in results["rows"]:
         assert set(row) >= ROW_KEYS and row["n_episodes"] == 1 and 0 <= row["success_rate"] <= 1
     assert f"results: {out / 'benchmark' / 'results.json'}" in stdout
     assert "success_vs_magnitude.png" in stdout and ".mp4" in stdout
     markers = sorted(p.stem for p in (out / MARKERS).glob("*.json"))
-    assert len(markers) == 11
+    assert len(markers) == 12
 
 
 @pytest.mark.slow

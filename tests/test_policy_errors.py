@@ -330,7 +330,7 @@ def test_the_shapes_lerobot_passes_are_read_alike():
         (torch.tensor([[3.0]]), torch.tensor([[2.0]]), vector[None]),
     ]:
         got = read_feedback({FEEDBACK_TOKEN: token, FEEDBACK_VECTOR: vec, FEEDBACK_ARM: arm}, 1, torch.device("cpu"))
-        assert got.same_as(expected)
+        assert all(torch.equal(getattr(got, f), getattr(expected, f)) for f in ("token", "vector", "arm"))
     batch = read_feedback(
         {FEEDBACK_TOKEN: torch.tensor([[0], [3]]), FEEDBACK_VECTOR: torch.stack([vector, vector])},
         2,

@@ -13,7 +13,7 @@ from lerobot.datasets import LeRobotDataset
 from lerobot.datasets.language import LANGUAGE_EVENTS, LANGUAGE_PERSISTENT, column_for_style
 
 from factories import make_tiny_act
-from lerobot_orpa.core.feedback import FEEDBACK_ARM, FEEDBACK_TOKEN, FEEDBACK_VECTOR, TOKEN_ID
+from lerobot_orpa.core.feedback import FEEDBACK_ARM, FEEDBACK_TOKEN, FEEDBACK_UTTERANCE, FEEDBACK_VECTOR, TOKEN_ID
 from lerobot_orpa.language import parse_feedback
 from lerobot_orpa.robots.aloha_sim import ACTION_KEYS, episode_object_pose
 
@@ -28,8 +28,8 @@ ENV = {  # on top of os.environ as it is when the test runs (conftest's TMPDIR)
 }
 EVENTS = [
     {"episode": 0, "step": 5, "token": "too_left", "magnitude": 0.02, "arm": "left"},
-    {"episode": 0, "step": 12, "key": "a"},  # the same word again: one 1 cm step more
-    {"episode": 0, "step": 20, "key": "2"},  # now about the right arm
+    {"episode": 0, "step": 12, "key": "a"},  # the same word again: a new utterance of one 1 cm step
+    {"episode": 0, "step": 20, "key": "2"},  # the word in force again, now about the right arm
     {"episode": 0, "step": 24, "key": "n"},  # lerobot's "next episode" key ends episode 0 after this frame
     {"episode": 0, "step": 15, "text": "gibberish"},  # not understood: the feedback stays, the sentence is kept
     {"episode": 1, "step": 3, "token": "good"},
@@ -39,15 +39,18 @@ EVENTS = [
 SAID = {(0, 15): "gibberish", (1, 5): "good"}  # (episode, frame) -> the sentence said there
 
 
-def expected(episode: int, frame: int) -> tuple[str, list[float], int]:
+def expected(episode: int, frame: int) -> tuple[str, list[float], int, int]:
+    """(token, vector, arm, utterance) in force at a frame."""
     if episode == 0:
         if frame < 5:
-            return "none", [0.0] * 6, 0
-        dx = -0.02 if frame < 12 else -0.03
-        return "too_left", [dx, 0, 0, 0, 0, 0], 1 if frame < 20 else 2
-    if 3 <= frame < 8:
-        return "good", [0.0] * 6, 0
-    return "none", [0.0] * 6, 0
+            return "none", [0.0] * 6, 0, 0
+        dx = -0.02 if frame < 12 else -0.01
+        return "too_left", [dx, 0, 0, 0, 0, 0], 1 if frame < 20 else 2, 1 if frame < 12 else 2 if frame < 20 else 3
+    if frame < 3:
+        return "none", [0.0] * 6, 0, 0
+    if frame < 8:
+        return "good", [0.0] * 6, 0, 1 if frame < 5 else 2
+    return "none", [0.0] * 6, 0, 3
 
 
 def record_args(tmp_path: Path, *extra: str) -> list[str]:
@@ -114,20 +117,27 @@ def recorded(tmp_path_factory):
 def test_every_frame_carries_the_feedback_in_force_at_its_step(recorded):
     ds = LeRobotDataset("local/orpa_feedback", root=recorded)
     assert ds.num_episodes == 2
-    for key, dtype in ((FEEDBACK_TOKEN, "int64"), (FEEDBACK_VECTOR, "float32"), (FEEDBACK_ARM, "int64")):
+    for key, dtype in (
+        (FEEDBACK_TOKEN, "int64"),
+        (FEEDBACK_VECTOR, "float32"),
+        (FEEDBACK_ARM, "int64"),
+        (FEEDBACK_UTTERANCE, "int64"),
+    ):
         assert ds.features[key]["dtype"] == dtype
     episodes = np.asarray(ds.hf_dataset["episode_index"])
     frames = np.asarray(ds.hf_dataset["frame_index"])
     tokens = np.asarray(ds.hf_dataset[FEEDBACK_TOKEN]).reshape(-1)
     vectors = np.asarray(ds.hf_dataset[FEEDBACK_VECTOR])
     arms = np.asarray(ds.hf_dataset[FEEDBACK_ARM]).reshape(-1)
+    utterances = np.asarray(ds.hf_dataset[FEEDBACK_UTTERANCE]).reshape(-1)
     assert (episodes == 0).sum() == 25  # the scripted `n` key at step 24 ended it
     assert (episodes == 1).sum() >= 10
     for i in range(len(tokens)):
-        token, vector, arm = expected(int(episodes[i]), int(frames[i]))
+        token, vector, arm, utterance = expected(int(episodes[i]), int(frames[i]))
         assert tokens[i] == TOKEN_ID[token], (episodes[i], frames[i])
         np.testing.assert_allclose(vectors[i], vector, atol=1e-6)
         assert arms[i] == arm
+        assert utterances[i] == utterance, (episodes[i], frames[i])
 
 
 def test_sentences_are_kept_as_said_in_lerobots_language_events_column(recorded):

@@ -19,7 +19,7 @@ from lerobot.policies.act.modeling_act import ACTPolicy
 from lerobot.policies.factory import make_pre_post_processors
 
 from factories import make_tiny_act
-from lerobot_orpa.core.feedback import FEEDBACK_ARM, FEEDBACK_TOKEN, FEEDBACK_VECTOR, TOKEN_ID
+from lerobot_orpa.core.feedback import FEEDBACK_ARM, FEEDBACK_TOKEN, FEEDBACK_UTTERANCE, FEEDBACK_VECTOR, TOKEN_ID
 from lerobot_orpa.devices import MagnitudeSteps, parse_events
 from lerobot_orpa.devices.scripted import ScriptedFeedbackDevice
 from lerobot_orpa.language import parse_feedback
@@ -41,23 +41,38 @@ CLAMP = 0.05
 FEEDBACK_STEP = 10
 
 
+STEP_RESIDUAL = 0.01  # rad a joint, what the constant-residual act_orpa adds for each utterance
+
+
+def save_orpa(base: Path, out: Path, head: str) -> Path:
+    """An act_orpa on `base`; an untrained updater outputs zero, so its head is set to make the residual visible:
+    `random` gives large residuals (clamped), `constant` exactly STEP_RESIDUAL on every joint and step, whatever
+    the feedback (the head's bias alone, in joint units), so repeated utterances add up far below the clamp."""
+    units = "joint" if head == "constant" else "normalized"
+    cfg = ActOrpaConfig(base_policy_path=str(base), device="cpu", residual_clamp=[CLAMP], residual_units=units)
+    base_cfg = act_config_from_dict(cfg.base_config)
+    cfg.input_features, cfg.output_features = dict(base_cfg.input_features), dict(base_cfg.output_features)
+    policy = ActOrpaPolicy(cfg)
+    weight, bias = policy.updater.head.weight, policy.updater.head.bias
+    gen = torch.Generator().manual_seed(1)
+    with torch.no_grad():
+        if head == "random":
+            weight.copy_(torch.randn(weight.shape, generator=gen))
+            bias.copy_(torch.randn(bias.shape, generator=gen))
+        else:
+            bias.fill_(STEP_RESIDUAL)
+    pre, post = make_act_orpa_pre_post_processors(cfg)
+    for part in (policy, pre, post):
+        part.save_pretrained(out)
+    return out
+
+
 @pytest.fixture(scope="module")
 def checkpoints(tmp_path_factory):
     """A tiny base ACT (state + object pose) and an act_orpa on it whose updater gives large residuals."""
     root = tmp_path_factory.mktemp("ckpt")
     base = make_tiny_act(root / "act", env_dim=7)
-    cfg = ActOrpaConfig(base_policy_path=str(base), device="cpu", residual_clamp=[CLAMP])
-    base_cfg = act_config_from_dict(cfg.base_config)
-    cfg.input_features, cfg.output_features = dict(base_cfg.input_features), dict(base_cfg.output_features)
-    policy = ActOrpaPolicy(cfg)
-    gen = torch.Generator().manual_seed(1)
-    with torch.no_grad():  # an untrained updater outputs zero; make the residual visible (and clamped)
-        policy.updater.head.weight.copy_(torch.randn(policy.updater.head.weight.shape, generator=gen))
-        policy.updater.head.bias.copy_(torch.randn(policy.updater.head.bias.shape, generator=gen))
-    pre, post = make_act_orpa_pre_post_processors(cfg)
-    for part in (policy, pre, post):
-        part.save_pretrained(root / "orpa")
-    return base, root / "orpa"
+    return base, save_orpa(base, root / "orpa", "random")
 
 
 def rollout_args(orpa: Path, root: Path, seconds: int = 2) -> list[str]:
@@ -204,3 +219,41 @@ def test_a_sentence_reaches_the_policy_and_the_dataset_and_one_not_understood_ch
         rows = ds[i][LANGUAGE_EVENTS]
         expected = [said[i]] if i in said else []
         assert [(r["role"], r["content"], r["style"]) for r in rows] == [("user", s, "interjection") for s in expected]
+
+
+def test_rollout_with_a_repeated_key_press_changes_the_action_twice(checkpoints, tmp_path):
+    """The same key pressed at two steps is two utterances: act_orpa adds the word's residual at the first press
+    and once more at the second, so the action moves off plain ACT, then moves again by as much."""
+    base, _ = checkpoints
+    orpa = save_orpa(base, tmp_path / "orpa", "constant")
+    first, second = 4, 8
+    events = tmp_path / "events.jsonl"
+    events.write_text(f'{{"step": {first}, "key": "a"}}\n{{"step": {second}, "key": "a"}}\n')
+    proc = subprocess.run(
+        [
+            str(BIN / "lerobot-orpa-rollout"),
+            *rollout_args(orpa, tmp_path / "ds", seconds=4),
+            "--feedback.type=scripted",
+            f"--feedback.path={events}",
+        ],
+        env={**os.environ, **ENV},
+        capture_output=True,
+        text=True,
+        timeout=600,
+        stdin=subprocess.DEVNULL,
+    )
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    assert f"too_left (utterance 1) acted on at step {first}: 0 actions missed it" in proc.stderr
+    assert f"too_left (utterance 2) acted on at step {second}: 0 actions missed it" in proc.stderr
+    ds, actions, tokens = load(tmp_path / "ds")
+    assert len(ds) > second + 2
+    utterances = np.asarray(ds.hf_dataset[FEEDBACK_UTTERANCE]).reshape(-1)
+    expected = np.repeat([0, 1, 2], [first, second - first, len(ds) - second])
+    np.testing.assert_array_equal(utterances, expected)
+    assert (tokens[:first] == TOKEN_ID["none"]).all() and (tokens[first:] == TOKEN_ID["too_left"]).all()
+    vectors = np.asarray(ds.hf_dataset[FEEDBACK_VECTOR])
+    np.testing.assert_allclose(vectors[first:], np.broadcast_to([-0.01, 0, 0, 0, 0, 0], vectors[first:].shape))
+    offset = actions - base_actions(base, ds)
+    np.testing.assert_array_equal(offset[:first], 0)
+    np.testing.assert_allclose(offset[first:second], STEP_RESIDUAL, atol=1e-5)  # one press: one residual
+    np.testing.assert_allclose(offset[second:], 2 * STEP_RESIDUAL, atol=1e-5)  # the same press again: twice

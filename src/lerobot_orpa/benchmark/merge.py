@@ -14,7 +14,7 @@ import shutil
 from pathlib import Path
 
 from lerobot_orpa.benchmark.report import format_table, plot_success_vs_magnitude
-from lerobot_orpa.benchmark.run import _append_cell, _write_json, command_line, outcome
+from lerobot_orpa.benchmark.run import _append_cell, _write_json, cell_counts, command_line, size_ranges
 from lerobot_orpa.data.merge import check_order, check_output, config_diff
 from lerobot_orpa.data.staging import staged_root
 from lerobot_orpa.shard import ShardFolderError
@@ -67,6 +67,8 @@ def _check(folders: list[Path], shards: list[dict]) -> None:
 
 def _cells(shards: list[dict]) -> list[dict]:
     """Per cell (in the table's order): the row recounted, the episodes in seed order, the timing summed."""
+    config = shards[0]["run.json"]["config"]
+    ranges = size_ranges(config)
     cells = []
     for k, cell_id in enumerate(shards[0]["results.json"]["shard"]["cells"]):
         episodes = []
@@ -74,7 +76,7 @@ def _cells(shards: list[dict]) -> list[dict]:
             start, stop = shard["results.json"]["shard"]["episodes"]
             episodes += shard["episodes.json"][k * (stop - start) : (k + 1) * (stop - start)]
         row = shards[0]["results.json"]["rows"][k]
-        row = {**row, **outcome([e["success"] for e in episodes], episodes[0]["seed"])}
+        row = {**row, **cell_counts(episodes, ranges, config["magnitude_bins"])}
         seconds = sum(shard["run.json"]["timing"][k]["seconds"] for shard in shards)
         timing = {
             **shards[0]["run.json"]["timing"][k],
@@ -115,10 +117,7 @@ def merge_results(folders: list[str | Path], out: str | Path, overwrite: bool = 
         for cell in cells:
             _append_cell(staging / "cells.jsonl", cell)
         binned = plot_success_vs_magnitude(
-            episodes,
-            {"m": (config["magnitude_min"], config["magnitude_max"])},
-            config["magnitude_bins"],
-            staging / "success_vs_magnitude.png",
+            episodes, size_ranges(config), config["magnitude_bins"], staging / "success_vs_magnitude.png"
         )
         (staging / "table.txt").write_text(table + "\n")
         _write_json(staging / "episodes.json", episodes)

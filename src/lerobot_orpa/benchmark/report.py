@@ -21,37 +21,47 @@ def method_label(row: dict) -> str:
     return f"{row['method']} ({data}, {row['feedback']}{spoken})"
 
 
-def format_table(rows: list[dict], skipped: list[tuple[str, str, str]] = ()) -> str:
-    """Success % with the Wilson 95% interval per cell; `-` where a method was not evaluated."""
+def _grid(rows: list[dict], text, corner: str = "Method") -> list[str]:
+    """Rows = methods, columns = task x condition, text(row) per cell; `-` where a method was not evaluated."""
     columns = list(dict.fromkeys((r["task"], r["condition"]) for r in rows))
     labels = list(dict.fromkeys(method_label(r) for r in rows))
     cells = {(method_label(r), r["task"], r["condition"]): r for r in rows}
     headers = [f"{TASK_SHORT.get(t, t)}/{c}" for t, c in columns]
     width = max([len(h) for h in headers] + [16])
-    first = max([len(x) for x in labels] + [6])
-    lines = ["Method".ljust(first) + " | " + " | ".join(h.center(width) for h in headers)]
+    first = max([len(x) for x in labels] + [len(corner)])
+    lines = [corner.ljust(first) + " | " + " | ".join(h.center(width) for h in headers)]
     lines.append("-" * len(lines[0]))
     for label in labels:
-        text = []
-        for task, cond in columns:
-            r = cells.get((label, task, cond))
-            if r is None:
-                text.append("-".center(width))
-            else:
-                lo, hi = r["ci95"]
-                text.append(f"{100 * r['success_rate']:.0f}% [{100 * lo:.0f},{100 * hi:.0f}]".center(width))
-        lines.append(label.ljust(first) + " | " + " | ".join(text))
+        texts = [cells.get((label, task, cond)) for task, cond in columns]
+        lines.append(
+            label.ljust(first) + " | " + " | ".join(("-" if r is None else text(r)).center(width) for r in texts)
+        )
+    return lines
+
+
+def _success(row: dict) -> str:
+    lo, hi = row["ci95"]
+    return f"{100 * row['success_rate']:.0f}% [{100 * lo:.0f},{100 * hi:.0f}]"
+
+
+def format_table(rows: list[dict], skipped: list[tuple[str, str, str]] = ()) -> str:
+    """Success % with the Wilson 95% interval per cell, then the operator's words per episode per cell (what
+    each method asks of a person); `-` where a method was not evaluated."""
     n = sorted({r["n_episodes"] for r in rows})
+    lines = _grid(rows, _success)
     lines.append(f"success % [Wilson 95% CI], n = {', '.join(map(str, n))} episodes per cell")
+    lines += ["", *_grid(rows, lambda r: f"{r['words_per_episode']:.2f}", "Words per episode")]
+    lines.append("words per episode: the operator's utterances, mean over the cell's episodes")
     for task, method, why in skipped:
         lines.append(f"skipped: {method} on {task} ({why})")
     return "\n".join(lines)
 
 
-def plot_success_vs_magnitude(
-    episodes: list[dict], ranges: dict[str, tuple[float, float]], n_bins: int, path: Path
-) -> dict:
-    """Success rate per magnitude bin, per method, one panel per (task, failure condition).
+def success_vs_magnitude_figure(
+    episodes: list[dict], ranges: dict[str, tuple[float, float]], n_bins: int
+) -> tuple[Figure, dict]:
+    """Success rate per magnitude bin, per method, one panel per (task, failure condition), the legend below
+    the panels (saved with bbox_inches="tight", so no method name is cut off).
 
     Only translation-word episodes are plotted (metres); the binned numbers are returned for the log.
     ranges: unit ("m" / "rad") -> the configured magnitude range.
@@ -61,7 +71,7 @@ def plot_success_vs_magnitude(
     conditions = list(dict.fromkeys(e["condition"] for e in eps)) or [""]
     labels = list(dict.fromkeys(e["label"] for e in eps))
     edges = magnitude_bins(*ranges["m"], n_bins)
-    fig = Figure(figsize=(4 * len(conditions), 3 * len(tasks) + 0.8))  # no pyplot: no global backend or state
+    fig = Figure(figsize=(4 * len(conditions), 3 * len(tasks)))  # no pyplot: no global backend or state
     axes = fig.subplots(len(tasks), len(conditions), squeeze=False)
     binned = {}
     for (i, task), (j, cond) in itertools.product(enumerate(tasks), enumerate(conditions)):
@@ -81,10 +91,23 @@ def plot_success_vs_magnitude(
         ax.grid(alpha=0.3)
         if j == 0:
             ax.set_ylabel("success rate (%)", fontsize=8)
-    handles, names = axes[0][0].get_legend_handles_labels()
-    if handles:
-        fig.legend(handles, names, loc="lower center", ncol=min(3, len(names)), fontsize=8)
-    fig.tight_layout(rect=(0, 0.8 / fig.get_figheight(), 1, 1))
+    fig.tight_layout()
+    legend = {}  # every method once, also one plotted in some panels only
+    for ax in axes.flat:
+        for handle, name in zip(*ax.get_legend_handles_labels(), strict=True):
+            legend.setdefault(name, handle)
+    names, handles = list(legend), list(legend.values())
+    if handles:  # ~2.5 in per column of names like "ACT+ORPA (T+R, continuous)"
+        ncol = max(1, min(len(names), int(fig.get_figwidth() // 2.5)))
+        fig.legend(handles, names, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=ncol, fontsize=8)
+    return fig, binned
+
+
+def plot_success_vs_magnitude(
+    episodes: list[dict], ranges: dict[str, tuple[float, float]], n_bins: int, path: Path
+) -> dict:
+    """success_vs_magnitude_figure saved to path (png); the binned numbers."""
+    fig, binned = success_vs_magnitude_figure(episodes, ranges, n_bins)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
+    fig.savefig(path, dpi=100, bbox_inches="tight")
     return binned

@@ -26,9 +26,12 @@ from datetime import datetime
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
+import gymnasium as gym
+import numpy as np
 import torch
 from lerobot.configs.policies import PreTrainedConfig
 from lerobot.envs import make_env, make_env_pre_post_processors
+from lerobot.envs.utils import NEW_ROLLOUT_OPTION
 from lerobot.policies import make_policy, make_pre_post_processors
 from lerobot.scripts.lerobot_eval import eval_policy_all
 from lerobot.utils.constants import OBS_IMAGES, POLICY_POSTPROCESSOR_DEFAULT_NAME, POLICY_PREPROCESSOR_DEFAULT_NAME
@@ -38,7 +41,7 @@ from tqdm import tqdm
 import lerobot_policy_act_orpa  # noqa: F401  (registers act_orpa, act_ik, act_olaf and aloha_orpa)
 from lerobot_orpa.benchmark.config import METHODS, TIERS, BenchmarkConfig, Method
 from lerobot_orpa.benchmark.report import format_table, method_label, plot_success_vs_magnitude
-from lerobot_orpa.benchmark.stats import wilson_interval
+from lerobot_orpa.benchmark.stats import success_by_size, wilson_interval
 from lerobot_orpa.envs import AlohaOrpaEnv
 from lerobot_orpa.envs.failure import OBJECT_SHIFT_DIRECTIONS, FailureConfig, draw_episode
 from lerobot_orpa.errors import ConfigError, OrpaError, OutputExistsError
@@ -48,6 +51,10 @@ IMAGE_KEY = f"{OBS_IMAGES}.top"
 # What lerobot's make_pre_post_processors reads besides what check_checkpoint checks.
 PROCESSOR_FILES = (f"{POLICY_PREPROCESSOR_DEFAULT_NAME}.json", f"{POLICY_POSTPROCESSOR_DEFAULT_NAME}.json")
 SAVED_POLICY = "a saved policy folder (lerobot-train writes one in checkpoints/<step>/pretrained_model)"
+# What an episode's record takes from the env's info on its last step: the operator's utterances (docs/env.md).
+WORDS = "n_feedback"
+# The format of a cells.jsonl record, in its fingerprint: a record of an older format is evaluated again.
+RECORD_FORMAT = 2
 
 
 class MethodCheckpointError(OrpaError, ValueError):
@@ -189,15 +196,54 @@ def _image_hw(policy_cfg) -> tuple[int, int] | None:
     return tuple(feature.shape[1:]) if feature is not None else None
 
 
+class FinalInfo:
+    """Per episode that lerobot-eval rolls out on a vector env, its info[key] on the step that ended it.
+
+    Episodes come in lerobot-eval's order: rollout by rollout (each starts with a reset carrying
+    NEW_ROLLOUT_OPTION), sub-env by sub-env. The env's step and reset are wrapped on the instance rather than by a
+    gymnasium VectorWrapper: eval_policy renders only the needed sub-envs of a SyncVectorEnv, and every sub-env
+    of any other type (a frame costs about ten physics steps)."""
+
+    def __init__(self, vec: gym.vector.VectorEnv, key: str):
+        self.key = key
+        self._rollouts: list[list] = []
+        self._ended = np.zeros(vec.num_envs, dtype=bool)
+        self._reset, self._step = vec.reset, vec.step
+        vec.reset, vec.step = self.reset, self.step
+
+    def reset(self, *, seed=None, options=None):
+        obs, info = self._reset(seed=seed, options=options)
+        if (options or {}).get(NEW_ROLLOUT_OPTION):
+            self._rollouts.append([int(v) for v in info[self.key]])
+            self._ended[:] = False
+        return obs, info
+
+    def step(self, actions):
+        obs, reward, terminated, truncated, info = self._step(actions)
+        # Under SAME_STEP autoreset the ending step's own info is in final_info (the top level is the reset's).
+        final = info.get("final_info", {})
+        ending = final.get(f"_{self.key}", np.zeros_like(self._ended))
+        for i in np.flatnonzero(~self._ended):
+            self._rollouts[-1][i] = int(final[self.key][i] if ending[i] else info[self.key][i])
+        self._ended |= np.asarray(terminated) | np.asarray(truncated)
+        return obs, reward, terminated, truncated, info
+
+    def episodes(self, n: int) -> list:
+        """The first n episodes' values (the last rollout may hold more sub-envs than episodes asked for)."""
+        return [v for rollout in self._rollouts for v in rollout][:n]
+
+
 def evaluate_cell(
     cfg, task, condition, key, policy, pre, post, env_cfg, videos_dir: Path, episodes: range
 ) -> tuple[dict, float]:
     """The cell's episodes (seeds cfg.seed + episodes) through lerobot-eval's eval_policy_all: its per-episode
-    metrics, seconds. The vector env is the unsharded run's size, so a shard's batches are the unsharded
-    run's batches (episodes starts on a batch), seed for seed and sub-env for sub-env."""
+    metrics (with the operator's utterances per episode, `n_feedback`), seconds. The vector env is the
+    unsharded run's size, so a shard's batches are the unsharded run's batches (episodes starts on a batch),
+    seed for seed and sub-env for sub-env."""
     rendered = max(0, min(episodes.stop, cfg.max_episodes_rendered) - episodes.start)  # the cell's first ones
     set_seed(cfg.seed)
     envs = make_env(env_cfg, n_envs=min(cfg.batch_size, cfg.n_episodes), use_async_envs=cfg.use_async_envs)
+    words = FinalInfo(envs[env_cfg.type][0], WORDS)
     env_pre, env_post = make_env_pre_post_processors(env_cfg=env_cfg, policy_cfg=policy.config)
     start = time.perf_counter()
     with torch.no_grad():
@@ -214,9 +260,11 @@ def evaluate_cell(
             start_seed=cfg.seed + episodes.start,
         )
     metrics = info["per_task"][0]["metrics"]
-    if len(metrics["successes"]) != len(episodes):
+    metrics[WORDS] = words.episodes(len(episodes))
+    if not len(metrics["successes"]) == len(metrics[WORDS]) == len(episodes):
         raise RuntimeError(
-            f"eval_policy_all returned {len(metrics['successes'])} episodes for {task}/{condition}/{key}"
+            f"eval_policy_all returned {len(metrics['successes'])} episodes ({len(metrics[WORDS])} with their "
+            f"utterances) of {len(episodes)} for {task}/{condition}/{key}"
         )
     return metrics, time.perf_counter() - start
 
@@ -234,7 +282,29 @@ def outcome(successes: list[bool], first_seed: int) -> dict:
     }
 
 
-def _cell_row(task, method: Method, condition, cfg, successes, first_seed: int) -> dict:
+def size_ranges(config: dict) -> dict[str, tuple[float, float]]:
+    """A benchmark config's (asdict, or run.json's) fault sizes per unit: metres for translation words, radians
+    for rotation words."""
+    return {
+        "m": (config["magnitude_min"], config["magnitude_max"]),
+        "rad": (config["rotation_magnitude_min"], config["rotation_magnitude_max"]),
+    }
+
+
+def cell_counts(episodes: list[dict], ranges: dict[str, tuple[float, float]], n_bins: int) -> dict:
+    """What a row counts from its episodes (in seed order): the outcome, the operator's mean utterances per
+    episode (a person's effort), and under a failure the success per bin of the fault's size, per kind of word."""
+    counts = {
+        **outcome([e["success"] for e in episodes], episodes[0]["seed"]),
+        "words_per_episode": sum(e[WORDS] for e in episodes) / len(episodes),
+    }
+    if episodes[0]["condition"] != "none":
+        counts["by_size"] = success_by_size(episodes, ranges, n_bins)
+    return counts
+
+
+def _cell_row(task, method: Method, condition, cfg) -> dict:
+    """A row's settings; cell_counts adds what its episodes count."""
     magnitude = [0.0, 0.0] if condition == "none" else [cfg.magnitude_min, cfg.magnitude_max]
     row = {
         "task": task,
@@ -245,7 +315,6 @@ def _cell_row(task, method: Method, condition, cfg, successes, first_seed: int) 
         "condition": condition,
         "magnitude": magnitude,
         "tier": cfg.tier,
-        **outcome(successes, first_seed),
     }
     if method.rotation and condition != "none":
         row["rotation_magnitude"] = [cfg.rotation_magnitude_min, cfg.rotation_magnitude_max]
@@ -261,7 +330,8 @@ def _cell_episodes(
     successes: list[bool],
     first_seed: int,
 ) -> list[dict]:
-    """One record per episode, with the fault it drew (the same draw the env made from its seed)."""
+    """One record per episode, with the fault it drew (the same draw the env made from its seed) and the
+    operator's utterances in it."""
     episodes = []
     for i, success in enumerate(successes):
         ep = draw_episode(failure, run.task, first_seed + i)
@@ -279,6 +349,7 @@ def _cell_episodes(
                 "unit": ep.fault.unit,
                 "magnitude": ep.fault.size if condition != "none" else 0.0,
                 "arm": ep.fault.arm,
+                WORDS: metrics[WORDS][i],
             }
         )
     return episodes
@@ -334,6 +405,7 @@ def _fingerprint(cfg: BenchmarkConfig, path: str, digest: str, env_cfg, episodes
         "seed": cfg.seed,
         "batch_size": cfg.batch_size,
         "env": env,
+        "record": RECORD_FORMAT,
     }
     if episodes is not None:
         spec["episodes"] = [episodes.start, episodes.stop]
@@ -380,7 +452,9 @@ def _evaluate(
     metrics, seconds = evaluate_cell(cfg, run.task, condition, run.key, policy, pre, post, env_cfg, videos, part)
     successes = [bool(s) for s in metrics["successes"]]
     first_seed = cfg.seed + part.start
-    row = _cell_row(run.task, run.method, condition, cfg, successes, first_seed)
+    row = _cell_row(run.task, run.method, condition, cfg)
+    episodes = _cell_episodes(run, condition, method_label(row), env_cfg.failure, metrics, successes, first_seed)
+    row.update(cell_counts(episodes, size_ranges(asdict(cfg)), cfg.magnitude_bins))
     timing = {
         "task": run.task,
         "method": run.key,
@@ -388,7 +462,6 @@ def _evaluate(
         "seconds": seconds,
         "seconds_per_episode": seconds / len(part),
     }
-    episodes = _cell_episodes(run, condition, method_label(row), env_cfg.failure, metrics, successes, first_seed)
     return {"row": row, "episodes": episodes, "timing": timing}
 
 
@@ -430,14 +503,14 @@ def _write_results(
     cfg: BenchmarkConfig, out: Path, cells: list[tuple[str, dict]], skipped: list[tuple[str, str, str]], part: range
 ) -> None:
     """The table (printed too), the plot, episodes.json, run.json, and results.json last (a finished run)."""
-    rows = [record["row"] for _, record in cells]
+    ranges = size_ranges(asdict(cfg))
+    # Counted again: a resumed cell's bins are those of this run's --magnitude_bins (not in the fingerprint).
+    rows = [{**record["row"], **cell_counts(record["episodes"], ranges, cfg.magnitude_bins)} for _, record in cells]
     episodes = [e for _, record in cells for e in record["episodes"]]
     timing = [record["timing"] for _, record in cells]
     table = format_table(rows, skipped)
     print(table)
-    binned = plot_success_vs_magnitude(
-        episodes, {"m": (cfg.magnitude_min, cfg.magnitude_max)}, cfg.magnitude_bins, out / "success_vs_magnitude.png"
-    )
+    binned = plot_success_vs_magnitude(episodes, ranges, cfg.magnitude_bins, out / "success_vs_magnitude.png")
     (out / "table.txt").write_text(table + "\n")
     _write_json(out / "episodes.json", episodes)
     _write_json(

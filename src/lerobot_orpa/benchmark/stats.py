@@ -44,3 +44,20 @@ def binned_rates(magnitudes, successes, edges: np.ndarray) -> list[dict]:
             row["ci95"] = list(wilson_interval(row["n_success"], hit.size))
         out.append(row)
     return out
+
+
+# The kinds of failure word, by the unit of their size (Fault.unit).
+SIZE_KINDS = {"m": "translation", "rad": "rotation"}
+
+
+def success_by_size(episodes: list[dict], ranges: dict[str, tuple[float, float]], n_bins: int) -> dict:
+    """Per kind of word the episodes drew: its unit, the n_bins + 1 edges of ranges[unit] and binned_rates of
+    the episodes' fault sizes (each kind in its own unit: metres and radians do not share a bin)."""
+    out = {}
+    for unit, kind in SIZE_KINDS.items():
+        sel = [e for e in episodes if e["unit"] == unit]
+        if sel:
+            edges = magnitude_bins(*ranges[unit], n_bins)
+            bins = binned_rates([e["magnitude"] for e in sel], [e["success"] for e in sel], edges)
+            out[kind] = {"unit": unit, "edges": edges.tolist(), "bins": bins}
+    return out

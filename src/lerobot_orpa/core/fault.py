@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lerobot_orpa.core import rotation
-from lerobot_orpa.core.feedback import DIRECTIONS, TRANSLATIONS, Feedback
+from lerobot_orpa.core.feedback import DIRECTIONS, OPPOSITE, TRANSLATIONS, Feedback
 from lerobot_orpa.core.robot import ARMS
 from lerobot_orpa.core.tasks import object_range, object_slice
 from lerobot_orpa.errors import OrpaError
@@ -54,13 +54,19 @@ class Fault:
             return np.zeros(6)
         return DIRECTIONS[self.word].astype(np.float64) * self.size
 
+    def inverse(self) -> Fault:
+        """The same size the other way: what undoes this fault."""
+        return self if self.good else Fault(OPPOSITE[self.word], self.size, self.arm)
+
     @property
     def unit(self) -> str:
         return "m" if self.word in TRANSLATIONS else "rad"
 
     def feedback(self) -> Feedback:
-        """What a person says about this fault."""
-        return Feedback(GOOD) if self.good else Feedback.directional(self.word, self.size, self.arm)
+        """What a person says first about this fault (utterance 1)."""
+        if self.good:
+            return Feedback(GOOD, utterance=1)
+        return Feedback.directional(self.word, self.size, self.arm, utterance=1)
 
     def displace(self, env_state: np.ndarray, task: str) -> np.ndarray:
         """environment_state (one (d,) row or a (T, d) sequence) with the arm's object moved by the offset:

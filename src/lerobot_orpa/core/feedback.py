@@ -18,9 +18,13 @@ from lerobot_orpa.errors import OrpaError
 FEEDBACK_TOKEN = "observation.feedback.token"
 FEEDBACK_VECTOR = "observation.feedback.vector"
 FEEDBACK_ARM = "observation.feedback.arm"
-FEEDBACK_KEYS = (FEEDBACK_TOKEN, FEEDBACK_VECTOR, FEEDBACK_ARM)
+# Which utterance of the episode the feedback is: 1 for the first thing said, one more for each new one, even
+# the same word again; 0 while nothing has been said. A latched channel repeats its last value every step, so
+# this is how a policy tells "too left" said twice from "too left" heard on two steps (docs/CONVENTIONS.md).
+FEEDBACK_UTTERANCE = "observation.feedback.utterance"
+FEEDBACK_KEYS = (FEEDBACK_TOKEN, FEEDBACK_VECTOR, FEEDBACK_ARM, FEEDBACK_UTTERANCE)
 # Each feature's key in the aloha_orpa env's observations, which lerobot-eval's preprocess_observation maps back.
-ENV_KEYS = {FEEDBACK_TOKEN: "feedback.token", FEEDBACK_VECTOR: "feedback.vector", FEEDBACK_ARM: "feedback.arm"}
+ENV_KEYS = {key: key.removeprefix("observation.") for key in FEEDBACK_KEYS}
 # The perturbed ("bad") action chunk of a corrective dataset, read by act_orpa's `dataset` training mode.
 PERTURBED_ACTION = "observation.perturbed_action"
 
@@ -69,6 +73,10 @@ DIRECTIONS: dict[str, np.ndarray] = {
         "tilted_down": (0, 0, 0, 0, 1, 0),
     }.items()
 }
+# Each word's opposite: the error the other way along the same axis.
+OPPOSITE = {
+    word: next(other for other, d in DIRECTIONS.items() if np.array_equal(d, -v)) for word, v in DIRECTIONS.items()
+}
 TRANSLATIONS = ("too_left", "too_right", "too_far", "too_close", "too_high", "too_low")
 ROTATIONS = ("too_cw", "too_ccw", "tilted_up", "tilted_down")
 
@@ -93,6 +101,7 @@ DATASET_FEATURES = {
         "names": ["dx", "dy", "dz", "droll", "dpitch", "dyaw"],
     },
     FEEDBACK_ARM: {"dtype": "int64", "shape": (1,), "names": None},
+    FEEDBACK_UTTERANCE: {"dtype": "int64", "shape": (1,), "names": None},
 }
 
 
@@ -141,15 +150,26 @@ def token_for_error(error: np.ndarray, tolerance: float, rotation_tolerance: flo
 
 @dataclass
 class Feedback:
-    """One piece of feedback: a token, the error vector the person sees, and the arm at fault."""
+    """One piece of feedback: a token, the error vector the person sees, the arm at fault, and which utterance of
+    the episode it is (FEEDBACK_UTTERANCE; the channel that carries it numbers it)."""
 
     token: str = "none"
     vector: np.ndarray = field(default_factory=lambda: np.zeros(VECTOR_DIM, dtype=np.float32))
     arm: int = 0
+    utterance: int = 0
 
     def __post_init__(self):
         token_id(self.token)
         self.arm = arm_id(self.arm)
+        if (
+            not isinstance(self.utterance, Integral)
+            or isinstance(self.utterance, (bool, np.bool_))
+            or self.utterance < 0
+        ):
+            raise FeedbackError(
+                f"feedback utterance {self.utterance!r}; give the utterance's number in the episode, an int >= 0"
+            )
+        self.utterance = int(self.utterance)
         vector = np.asarray(self.vector)
         if vector.dtype.kind not in "iuf":  # text, bools, None or mixed objects
             raise FeedbackError(
@@ -172,18 +192,19 @@ class Feedback:
         self.vector = vector.astype(np.float32)
 
     @classmethod
-    def directional(cls, token: str, magnitude: float, arm: int | str = 0) -> Feedback:
+    def directional(cls, token: str, magnitude: float, arm: int | str = 0, utterance: int = 0) -> Feedback:
         """`too_left` with magnitude 0.02 → vector (-0.02, 0, 0, 0, 0, 0)."""
         if token not in DIRECTIONS:
             raise FeedbackError(f"{token!r} has no direction; use one of {list(DIRECTIONS)}")
-        return cls(token=token, vector=DIRECTIONS[token] * float(magnitude), arm=arm)
+        return cls(token=token, vector=DIRECTIONS[token] * float(magnitude), arm=arm, utterance=utterance)
 
     def as_frame(self) -> dict[str, np.ndarray]:
-        """The three feature values of one dataset frame or env observation."""
+        """The four feature values of one dataset frame or env observation."""
         return {
             FEEDBACK_TOKEN: np.array([TOKEN_ID[self.token]], dtype=np.int64),
             FEEDBACK_VECTOR: self.vector.astype(np.float32),
             FEEDBACK_ARM: np.array([self.arm], dtype=np.int64),
+            FEEDBACK_UTTERANCE: np.array([self.utterance], dtype=np.int64),
         }
 
 

@@ -75,7 +75,8 @@ def write_episode(
     n = len(episode.action)
     resim = execution.state is not None
     env = execution.env_state if resim else episode.env_state
-    if resim and perceived_env_state and not spec.fault.good:
+    if perceived_env_state and not spec.fault.good:
+        # Action-only episodes too: the arm once corrected (the demo's states) while the perception stays off.
         env = perceived(env, task, spec)
     columns = {
         STATE: np.asarray(execution.state if resim else episode.state, np.float32),

@@ -40,6 +40,7 @@ class Job:
     render_quality: str = "fast"
     image_dir: Path | None = None
     replan: bool = False  # resim: re-plan toward a displaced target instead of shifting the demo's actions
+    object_shift: bool = False  # the arm's object starts where the demo misses it by the offset
 
 
 @dataclass
@@ -71,6 +72,8 @@ def _sim(job: Job) -> AlohaSim:
 def run(job: Job) -> Execution:
     spec, fault = job.spec, job.spec.fault
     try:
+        if job.object_shift and not fault.good:
+            return _object_shift(job)
         if not spec.execution:
             return Execution(_kinematic(job)) if spec.mode == "kinematic" else _resim(job)
         # An execution error: the base commands the demo (its chunk), the arm runs it shifted (resim states).
@@ -97,6 +100,26 @@ def _kinematic(job: Job, frame_by_frame: bool = False) -> np.ndarray:
     )
 
 
+def _object_shift(job: Job) -> Execution:
+    """The object_shift fault: the arm's object lies displaced against the offset, so the demo's actions (what a
+    base that knows only the demos' poses commands) miss it by the offset, and the target is the demo re-planned
+    for where it lies. Action-only episodes observe the re-planned demo run instead: the arm once corrected."""
+    pose = job.spec.fault.inverse().displace(job.object_pose, job.task)
+    target = _same_length(job, scripted_trajectory(job.task, pose))
+    execution = _simulate(job, target if job.spec.mode == "kinematic" else job.reference, pose)
+    execution.perturbed, execution.target = job.reference.copy(), target
+    return execution
+
+
+def _same_length(job: Job, actions: np.ndarray) -> np.ndarray:
+    if len(actions) != len(job.reference):
+        raise ExecutionError(
+            f"source episode {job.spec.source_episode} has {len(job.reference)} frames but the re-planned demo has "
+            f"{len(actions)}; --mode=resim needs demos from lerobot-orpa-sim-record (or use --mode=kinematic)"
+        )
+    return actions
+
+
 def _resim(job: Job) -> Execution:
     spec = job.spec
     if spec.fault.good:
@@ -106,13 +129,14 @@ def _resim(job: Job) -> Execution:
         actions = scripted_trajectory(job.task, job.object_pose, perturbation)
     else:
         actions = _kinematic(job, frame_by_frame=True)  # MuJoCo runs them: shift_joints' own bits
-    if len(actions) != len(job.reference):
-        raise ExecutionError(
-            f"source episode {spec.source_episode} has {len(job.reference)} frames but the re-planned demo has "
-            f"{len(actions)}; --mode=resim needs demos from lerobot-orpa-sim-record (or use --mode=kinematic)"
-        )
+    return _simulate(job, _same_length(job, actions), job.object_pose)
+
+
+def _simulate(job: Job, actions: np.ndarray, object_pose: np.ndarray) -> Execution:
+    """The sim run of `actions` from `object_pose`: states, object poses and camera frames a step."""
+    spec = job.spec
     sim = _sim(job)
-    sim.reset(job.object_pose)
+    sim.reset(object_pose)
     n = len(actions)
     state, env = np.zeros((n, JOINT_DIM), np.float32), None
     frames = {}

@@ -65,6 +65,9 @@ class PerturbConfig:
     # with the demo as `action`. Under action_offset the base's chunk is right and only its execution is off.
     execution_fraction: float = 0.0
     perceived_env_state: bool = False  # resim: write the displaced target as observation.environment_state
+    # resim: objects outside the demos' poses (the object_shift fault): the arm's object lies displaced against
+    # the offset, where the demo's actions miss it by the offset; the target is the demo re-planned for it.
+    object_shift: bool = False
     images: bool = True  # keep the source's cameras (resim re-renders them; kinematic copies them)
     render_quality: str = "fast"  # resim rendering: fast | faithful (match the source's recording)
     task: str | None = None  # sim task; inferred from the source when omitted
@@ -133,6 +136,12 @@ class PerturbConfig:
                 f"--execution_fraction={self.execution_fraction} makes execution errors, but "
                 "--perceived_env_state=true makes perception errors (a base that plans toward a displaced "
                 "object); use one of them"
+            )
+        if self.object_shift and (self.perceived_env_state or self.execution_fraction > 0 or self.mode != "resim"):
+            raise ConfigError(
+                "--object_shift=true makes object-pose errors in resim mode; give it with --mode=resim and neither "
+                "--perceived_env_state=true nor --execution_fraction>0 (one error kind a dataset; "
+                "lerobot-orpa-merge joins them)"
             )
         if self.perceived_env_state and self.mode != "resim":
             raise ConfigError("--perceived_env_state=true needs --mode=resim (kinematic mode copies observations)")
@@ -215,12 +224,15 @@ def perturb(cfg: PerturbConfig) -> Path:
                 task=task,
                 reference=source.episode(spec.source_episode).action,
                 object_pose=source.episode(spec.source_episode).object_pose,
-                cameras=tuple(k.removeprefix(IMAGE_PREFIX) for k in cameras) if spec.mode == "resim" else (),
+                cameras=tuple(k.removeprefix(IMAGE_PREFIX) for k in cameras)
+                if spec.mode == "resim" or cfg.object_shift
+                else (),
                 height=height,
                 width=width,
                 render_quality=cfg.render_quality,
                 image_dir=scratch,
                 replan=cfg.perceived_env_state,
+                object_shift=cfg.object_shift,
             )
             for spec in specs
         )
@@ -235,6 +247,7 @@ def perturb(cfg: PerturbConfig) -> Path:
                         **spec.record(),
                         "task": task,
                         "perceived_env_state": cfg.perceived_env_state,
+                        "object_shift": cfg.object_shift,
                         "source_repo_id": cfg.source.repo_id,
                         "source_episode_index": episode.index,
                         "source_seed": episode.record.get("seed"),

@@ -14,12 +14,11 @@ from .keymap import MagnitudeSteps
 
 @dataclass
 class FeedbackDeviceConfig(draccus.ChoiceRegistry):
-    """translation_step / rotation_step: the error one key press means (m / rad); a repeat adds one step,
-    Shift adds shift_steps, up to max_steps."""
+    """translation_step / rotation_step: the error one key press of a word says (m / rad); Shift+key says
+    shift_steps steps. A press again is a further correction, which the policy adds up."""
 
     translation_step: float = 0.01
     rotation_step: float = 0.05
-    max_steps: int = 10
     shift_steps: int = 5
 
     def __post_init__(self):
@@ -31,7 +30,7 @@ class FeedbackDeviceConfig(draccus.ChoiceRegistry):
 
     @property
     def steps(self) -> MagnitudeSteps:
-        return MagnitudeSteps(self.translation_step, self.rotation_step, self.max_steps, self.shift_steps)
+        return MagnitudeSteps(self.translation_step, self.rotation_step, self.shift_steps)
 
     def validate(self) -> None:
         """Read and check the device's input now, so bad input stops a session before its robot and policy are

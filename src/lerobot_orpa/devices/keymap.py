@@ -1,4 +1,4 @@
-"""The operator's keymap: which key says which feedback word, and how repeats and Shift set its size.
+"""The operator's keymap: which key says which feedback word, and how Shift sets its size.
 
 One table for every front end (terminal keyboard, scripted `key` events, socket clients), so the keys
 documented in docs/human_in_the_loop.md are the keys that work everywhere. The letters avoid lerobot's
@@ -8,7 +8,7 @@ keyboard's own: it opens a line for a typed sentence (scripts and sockets send a
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from lerobot_orpa.core.feedback import DIRECTIONS, NO_FEEDBACK, ROTATIONS, Feedback
 from lerobot_orpa.errors import ConfigError
@@ -36,78 +36,62 @@ SENTENCE_KEY = "t"
 
 HELP = (
     "operator feedback keys: a/d too left/right, w/s too far/close, h/l too high/low, c/v too cw/ccw, "
-    "u/j tilted up/down, g good, space/backspace clear (plain ACT), 0/1/2 arm both/left/right; "
-    "press a word again for a larger error, Shift+key for a big step; "
+    "u/j tilted up/down, g good (holds the correction), space/backspace clear (back to plain ACT), "
+    "0/1/2 arm both/left/right; press a word again for a further correction, Shift+key for a big step; "
     "t type a sentence (Enter sends it, Esc cancels); "
     "recording: n/right next episode, r/left re-record, q/esc stop"
 )
 
 
+def is_feedback_key(key: str) -> bool:
+    """Whether a key press means anything to KeyFeedback (word, clear or arm key)."""
+    return key.lower() in KEYMAP or key in CLEAR_KEYS or key in ARM_KEYS
+
+
 def is_mapped(key: str) -> bool:
     """Whether a key press means anything to a FeedbackDevice (the same tests as FeedbackDevice.press)."""
-    lower = key.lower()
-    return lower in KEYMAP or lower in RECORDING_KEYS or key in CLEAR_KEYS or key in ARM_KEYS
+    return is_feedback_key(key) or key.lower() in RECORDING_KEYS
 
 
 @dataclass
 class MagnitudeSteps:
-    """Continuous feedback from discrete keys: each press of the same word adds one step (Shift: shift_steps)."""
+    """Continuous feedback from discrete keys: the size one press of a word says (Shift: shift_steps steps)."""
 
     translation_step: float = 0.01  # metres per step
     rotation_step: float = 0.05  # radians per step
-    max_steps: int = 10
     shift_steps: int = 5
 
     def __post_init__(self):
         if self.translation_step <= 0 or self.rotation_step <= 0:
             raise ConfigError("--feedback.translation_step and --feedback.rotation_step must be positive")
-        if self.max_steps < 1 or not 1 <= self.shift_steps <= self.max_steps:
-            raise ConfigError(
-                "--feedback.max_steps must be >= 1 and 1 <= --feedback.shift_steps <= --feedback.max_steps"
-            )
+        if self.shift_steps < 1:
+            raise ConfigError(f"--feedback.shift_steps={self.shift_steps}; give the steps Shift+key says, >= 1")
 
 
 class KeyFeedback:
-    """The feedback a sequence of key presses amounts to; it holds until replaced or cleared."""
+    """What one key press says. Each press is one utterance, whatever came before: a word key says that word,
+    one step in size (Shift+key: shift_steps steps), for the arm chosen last; the policy adds up repeats, so
+    the same key twice asks for twice the correction. A clear key says `none`. An arm key chooses the arm of
+    the next word and, while a word is in force, says that word again for the new arm; with nothing in force
+    it says nothing."""
 
     def __init__(self, steps: MagnitudeSteps | None = None):
         self.steps_cfg = steps or MagnitudeSteps()
-        self.reset()
+        self.arm = 0
 
-    def reset(self) -> None:
-        self.token, self.steps, self.arm = "none", 0, 0
-
-    def press(self, key: str) -> bool:
-        """Apply one key; True if it is a feedback key (whether or not the feedback changed)."""
+    def press(self, key: str, current: Feedback) -> Feedback | None:
+        """What feedback key `key` says with `current` in force; None if it says nothing."""
         lower = key.lower()
-        shift = len(key) == 1 and key != lower
         if lower in KEYMAP:
             token = KEYMAP[lower]
-            add = self.steps_cfg.shift_steps if shift else 1
-            self.steps = min(self.steps + add if token == self.token else add, self.steps_cfg.max_steps)
-            self.token = token
-        elif key in CLEAR_KEYS:
-            self.token, self.steps = "none", 0
-        elif key in ARM_KEYS:
-            self.arm = ARM_KEYS[key]
-        else:
-            return False
-        return True
-
-    def steps_of(self, feedback: Feedback) -> int:
-        """How many key steps a stated feedback's magnitude is, so a later repeat key grows it."""
-        if feedback.token not in DIRECTIONS:
-            return 0
-        rotation = feedback.token in ROTATIONS
-        size = float(abs(feedback.vector[3:] if rotation else feedback.vector[:3]).max())
-        step = self.steps_cfg.rotation_step if rotation else self.steps_cfg.translation_step
-        return max(1, round(size / step))
-
-    @property
-    def feedback(self) -> Feedback:
-        if self.token == "none":
+            if token not in DIRECTIONS:  # good
+                return Feedback(token, arm=self.arm)
+            step = self.steps_cfg.rotation_step if token in ROTATIONS else self.steps_cfg.translation_step
+            steps = self.steps_cfg.shift_steps if len(key) == 1 and key != lower else 1
+            return Feedback.directional(token, steps * step, arm=self.arm)
+        if key in CLEAR_KEYS:
             return NO_FEEDBACK
-        if self.token not in DIRECTIONS:  # good
-            return Feedback(self.token, arm=self.arm)
-        step = self.steps_cfg.rotation_step if self.token in ROTATIONS else self.steps_cfg.translation_step
-        return Feedback.directional(self.token, self.steps * step, arm=self.arm)
+        if key in ARM_KEYS:
+            self.arm = ARM_KEYS[key]
+            return None if current.token == "none" else replace(current, arm=self.arm)
+        raise ValueError(f"key {key!r} is not a feedback key")

@@ -1,10 +1,10 @@
 """Operator feedback from other front ends (a GUI, a speech recognizer, a test) over a local socket.
 
 Clients connect to host:port and send events as JSON lines (lerobot_orpa.devices.events); each is
-applied at the next control step after it arrives (a `text` sentence, from a speech recognizer say, is
-parsed as its line is read). A bad line (not UTF-8, not JSON, a refused event) is logged with the client's
-address and line number and skipped, and the connection reads on; a server that dies is a device failure
-(poll answers `none`, the robot goes on with plain ACT).
+applied at the next control step after it arrives, one utterance a step (a `text` sentence, from a speech
+recognizer say, is parsed as its line is read). A bad line (not UTF-8, not JSON, a refused event) is logged
+with the client's address and line number and skipped, and the connection reads on; a server that dies is a
+device failure (poll answers `none`, the robot goes on with plain ACT).
 """
 
 from __future__ import annotations
@@ -73,10 +73,7 @@ class SocketFeedbackDevice(FeedbackDevice):
                 received_at, event = self._queue.get_nowait()
             except queue.Empty:
                 return
-            before = self._current
-            self.apply(event)
-            if self._current is not before:
-                self.changed_at = received_at  # latency counts from arrival, not from this poll
+            self.apply(event, received_at)  # latency counts from arrival, not from this poll
 
     def disconnect(self) -> None:
         server, self._server = self._server, None

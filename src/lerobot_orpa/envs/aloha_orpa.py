@@ -2,9 +2,11 @@
 
 Observations: `agent_pos` (14), `environment_state` (object pose(s), state tier only), `pixels/top`
 (vision tier only) and the operator's latched feedback as `feedback.token` / `feedback.vector` /
-`feedback.arm`, which lerobot's preprocess_observation turns into observation.feedback.*. With
-`--env.operator.mode=language` that feedback is lerobot_orpa.language's reading of the operator's phrase, and
-info holds the phrase (`feedback_text`) and the reading (`feedback_parse`).
+`feedback.arm` / `feedback.utterance` (its number in the episode, 0 before the first), which lerobot's
+preprocess_observation turns into observation.feedback.*. info["utterances"] holds the (step, word) of each
+utterance so far, info["n_feedback"] their count. With `--env.operator.mode=language` that feedback is
+lerobot_orpa.language's reading of the operator's phrase, and info holds the phrase (`feedback_text`) and the
+reading (`feedback_parse`).
 Success is gym-aloha's reward == 4 (the episode terminates there, as in gym-aloha); note that check is
 loose on cube transfer: one left finger touching a cube that is off the table counts, even while the
 right gripper still holds it (info["cube_held_by_left"] gives the strict check on that task).
@@ -29,6 +31,7 @@ from lerobot_orpa.core.feedback import (
     ENV_KEYS,
     FEEDBACK_ARM,
     FEEDBACK_TOKEN,
+    FEEDBACK_UTTERANCE,
     FEEDBACK_VECTOR,
     TOKEN_ID,
     VECTOR_DIM,
@@ -85,6 +88,8 @@ class AlohaOrpaGymEnv(gym.Env):
             ENV_KEYS[FEEDBACK_TOKEN]: spaces.Box(0, len(VOCAB) - 1, (1,), np.int64),
             ENV_KEYS[FEEDBACK_VECTOR]: spaces.Box(-np.inf, np.inf, (VECTOR_DIM,), np.float32),
             ENV_KEYS[FEEDBACK_ARM]: spaces.Box(0, len(ARMS) - 1, (1,), np.int64),
+            # Unbounded in principle; int32's bound keeps the space sampleable (an int64-wide range is not).
+            ENV_KEYS[FEEDBACK_UTTERANCE]: spaces.Box(0, np.iinfo(np.int32).max, (1,), np.int64),
         }
         if obs_type == "state":
             obs["environment_state"] = spaces.Box(-1000.0, 1000.0, (ENV_STATE_DIM[task],), np.float64)
@@ -207,6 +212,7 @@ class AlohaOrpaGymEnv(gym.Env):
             "physics_error": physics_error,
             "feedback_token": TOKEN_ID[self.operator.feedback.token],
             "n_feedback": self.operator.n_feedback,
+            "utterances": tuple(self.operator.utterances),
             "failure_direction": self.episode.fault.word,
             "failure_magnitude": self.episode.fault.size,
             "failure_arm": self.episode.fault.arm,
@@ -228,7 +234,9 @@ class AlohaOrpaGymEnv(gym.Env):
         frame = self._frame if self._frame is not None else self._sim.render()["top"]
         frame = np.ascontiguousarray(frame).copy()
         fb = self.operator.feedback
-        lines = ["feedback: none" if fb.token == "none" else f"feedback: {fb.token} ({ARMS[fb.arm]} arm)"]
+        lines = [
+            "feedback: none" if fb.token == "none" else f"feedback {fb.utterance}: {fb.token} ({ARMS[fb.arm]} arm)"
+        ]
         if self.operator.phrase is not None:
             lines.insert(0, f'said: "{self.operator.phrase.text}"')
         scale = max(frame.shape[0] / 480, 0.3)

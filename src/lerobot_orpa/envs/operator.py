@@ -26,24 +26,35 @@ the other axes; docs/results.md).
 In `discrete` mode the vector is zeros. In `language` mode it says an English phrase for (word, size along the
 word, arm) instead, drawn by envs.phrases from a stream of its own (spawned from the episode rng, so the noise
 draws are those of the other modes), and what reaches the policy is lerobot_orpa.language.parse_feedback's
-reading of it: a phrase the parser does not understand is `none`, as if nothing had been said.
+reading of it: a phrase the parser does not understand leaves the policy's feedback as it was, as if nothing had
+been said (it still counts as an utterance in info).
 The arm is the faulty one.
 The env's observation holds the last utterance until the next one (a latched channel, as a key pressed at
-deployment): a policy sees the feedback on every following step. With `repeat_every` > 0 the operator
-re-judges every that many steps until the reference grasp and restates the word while the same error
-persists (counted in info["n_feedback"]; the observation is unchanged since the word, or the phrase, is the
-same); it falls silent once the error is gone or has changed direction. Under the `none` condition it never
-speaks.
+deployment): a policy sees the feedback on every following step. Each utterance is numbered (Feedback.utterance:
+1 for the first, one more for each new one, the same word again included; 0 before it speaks), so a policy
+tells a word said twice from a word heard on two steps.
+With `repeat_every` 0 (default) it speaks once: the one-shot operator above. With `repeat_every` > 0 it is the
+closed-loop operator: after its first utterance it keeps watching the error it named, and every `repeat_every`
+steps it judges it from the errors seen since its last utterance (at most the last `repeat_every` steps: what the
+robot did after its word), with one noise draw per judgement. While that error is beyond its tolerance at more
+than half of those steps (more than a blip, as for the first word, and not the steps the robot took to answer the
+last word) it says the word again, a new utterance; after an overshoot, the opposite word; in `continuous` mode
+the vector is the mean error along it over the steps it was beyond tolerance, in `language` mode a new phrase is
+drawn. `good` is said once when the error is back within tolerance; it goes on watching, and an error that comes
+back is named again. Errors along other axes, which it did not name (the base's own way of moving), it leaves
+alone; an episode whose first word was `good` names nothing after. It judges up to the reference's grasp step
+for the arm. info["utterances"] lists (step, word) of each one, word being what it meant. Under the `none`
+condition it never speaks.
 """
 
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from lerobot_orpa.core.feedback import ARM_ID, DIRECTIONS, NO_FEEDBACK, Feedback, token_for_error
+from lerobot_orpa.core.feedback import ARM_ID, DIRECTIONS, NO_FEEDBACK, OPPOSITE, Feedback, token_for_error
 from lerobot_orpa.core.robot import GRIPPER
 from lerobot_orpa.envs.phrases import Phrase, say
 from lerobot_orpa.errors import ConfigError
@@ -57,7 +68,13 @@ VECTORS = ("named", "full")
 
 @dataclass
 class OperatorConfig:
-    """How the simulated operator speaks; tolerances and noise in metres / radians, delays in steps."""
+    """How the simulated operator speaks; tolerances and noise in metres / radians, delays in steps.
+
+    repeat_every: 0, the one-shot operator: one utterance per episode. > 0, the closed-loop operator: after its
+        first word it judges the error it named every that many steps, until the reference grasp, and says the
+        word again while it persists (the opposite one after an overshoot), or `good` once it is back within
+        tolerance (module docstring).
+    """
 
     mode: str = "discrete"
     vector: str = "named"
@@ -113,12 +130,17 @@ class SimulatedOperator:
         self.feedback = NO_FEEDBACK
         self.intent = NO_FEEDBACK  # what it meant; in language mode `feedback` is the parser's reading of `phrase`
         self.phrase: Phrase | None = None
-        self.n_feedback = 0
+        self.utterances: list[tuple[int, str]] = []  # (step, word meant) of each utterance of the episode
         self._silent = True
+
+    @property
+    def n_feedback(self) -> int:
+        """How many utterances the episode has had so far: the number of the latest one."""
+        return len(self.utterances)
 
     def reset(self, arm: str | None, reference: np.ndarray | None, grasp: int, rng: np.random.Generator):
         """reference: (grasp + 1, 7) grip pos+quat of the arm per step of the reference; None = stay silent."""
-        self.feedback, self.intent, self.phrase, self.n_feedback = NO_FEEDBACK, NO_FEEDBACK, None, 0
+        self.feedback, self.intent, self.phrase, self.utterances = NO_FEEDBACK, NO_FEEDBACK, None, []
         self._silent = reference is None
         self._arm, self._reference, self._grasp, self._rng = arm, reference, grasp, rng
         # Spawning leaves rng's own stream, the noise's, as in the other modes.
@@ -128,6 +150,8 @@ class SimulatedOperator:
         self._watched: deque[np.ndarray] = deque(maxlen=self.config.sight_steps)
         self._pending: tuple[int, Feedback, Phrase | None] | None = None
         self._next_check: int | None = None
+        # The last repeat_every errors: at each check, those since the last utterance (or the last check).
+        self._since: deque[np.ndarray] = deque(maxlen=self.config.repeat_every)
 
     def error(self, t: int, pos, quat) -> np.ndarray | None:
         """The faulty arm's true pose error against the reference at step t (the reference's grasp pose after
@@ -137,8 +161,8 @@ class SimulatedOperator:
         ref = self._reference[min(t, len(self._reference) - 1)]
         return pose_error(pos, quat, ref[:3], ref[3:])
 
-    def _judge(self, t: int, pos, quat) -> tuple[str, np.ndarray]:
-        """(word, error): from the watched steps, their mean error; with sight_steps 0, the moment's."""
+    def _seen(self, errors: np.ndarray) -> np.ndarray:
+        """errors (T, 6) as the operator sees them: one noise draw per judgement, added to every step."""
         c = self.config
         noise = np.concatenate(
             [
@@ -146,20 +170,46 @@ class SimulatedOperator:
                 self._rng.normal(0, c.rotation_noise_std, 3) if c.rotation_noise_std else np.zeros(3),
             ]
         )
-        seen = np.stack(self._watched) if self._watched else self.error(t, pos, quat)[None]
-        seen = seen + noise
-        return self._lasting_word(seen), seen.mean(axis=0)
+        return errors + noise
 
-    def _lasting_word(self, errors: np.ndarray) -> str:
-        """The word beyond its tolerance in most of `errors` (T, 6) (ties: the larger mean), else `good`. For
-        one error it is token_for_error's word (no roll word)."""
+    def _judge(self, t: int, pos, quat) -> tuple[str, np.ndarray]:
+        """The first judgement, (word, error): from the watched steps, their mean error; with sight_steps 0, the
+        moment's."""
+        seen = self._seen(np.stack(self._watched) if self._watched else self.error(t, pos, quat)[None])
+        word, _ = self._lasting_word(seen)
+        return word, seen.mean(axis=0)
+
+    def _rejudge(self) -> tuple[str, np.ndarray]:
+        """A closed-loop judgement, (word, error), of the error it named: its word (or the opposite one, after an
+        overshoot) if beyond tolerance at more than half the steps since the last utterance, with the mean error
+        over the steps it was; `good` and the mean error otherwise. Errors along other axes, which it did not
+        name (the base's own way of moving), it leaves alone."""
+        seen = self._seen(np.stack(self._since))
+        named = self._named
+        word, beyond = self._lasting_word(seen, more_than=len(seen) // 2, words=(named, OPPOSITE[named]))
+        return word, (seen[beyond] if word != "good" else seen).mean(axis=0)
+
+    @property
+    def _named(self) -> str:
+        """The error the operator named: the first word it said of the episode."""
+        return next(word for _, word in self.utterances if word in DIRECTIONS)
+
+    def _lasting_word(
+        self, errors: np.ndarray, more_than: int = 0, words: tuple[str, ...] | None = None
+    ) -> tuple[str, np.ndarray]:
+        """(word, the steps it is beyond tolerance at): the word beyond its tolerance at the most of `errors`
+        (T, 6) (ties: the larger mean), if at more than `more_than` of them, else `good`. For one error it is
+        token_for_error's word (no roll word)."""
         tolerances = np.repeat([self.config.tolerance, self.config.rotation_tolerance], 3)
         along = (errors / tolerances) @ _AXES.T  # (T, words)
         seen = (along > 1.0).sum(axis=0)
-        if seen.max() == 0:
-            return "good"
+        if words is not None:  # only these words may be said
+            seen = np.where(np.isin(_WORDS, words), seen, 0)
+        if seen.max() <= more_than:
+            return "good", np.zeros(len(errors), dtype=bool)
         ties = np.flatnonzero(seen == seen.max())
-        return _WORDS[ties[np.argmax(along.mean(axis=0)[ties])]]
+        word = ties[np.argmax(along.mean(axis=0)[ties])]
+        return _WORDS[word], along[:, word] > 1.0
 
     def _utterance(self, token: str, error: np.ndarray) -> tuple[Feedback, Phrase | None]:
         """(what the policy gets, the phrase said in language mode)."""
@@ -196,21 +246,38 @@ class SimulatedOperator:
         if self._silent:
             return self.feedback
         c = self.config
-        if c.sight_steps and (t <= self.judge_step or (c.repeat_every and t <= self._grasp)):
+        if c.sight_steps and t <= self.judge_step:
             self._watch(t, pos, quat)
+        if self.utterances and c.repeat_every and t <= self._grasp:
+            self._since.append(self.error(t, pos, quat))
         if t == self.judge_step:
             self._pending = (t + c.delay_steps, *self._utterance(*self._judge(t, pos, quat)))
-        if self._pending is not None and t >= self._pending[0]:
-            _, self.feedback, self.phrase = self._pending
-            self.intent = self.feedback if self.phrase is None else self.phrase.intent
-            self._pending = None
-            self.n_feedback += 1
-            self._next_check = t + c.repeat_every if (c.repeat_every and self.intent.token != "good") else None
-        elif self._next_check is not None and t >= self._next_check:
-            token, _ = self._judge(t, pos, quat)
-            if token == self.intent.token and t <= self._grasp:
-                self.n_feedback += 1
-                self._next_check = t + c.repeat_every
+        elif (
+            self._pending is None
+            and self._next_check is not None
+            and self._next_check <= t <= self._grasp
+            and any(word in DIRECTIONS for _, word in self.utterances)
+        ):
+            word, error = self._rejudge()
+            if word == "good" and self.intent.token == "good":
+                self._next_check = t + c.repeat_every  # nothing new to say: it goes on watching
             else:
+                self._pending = (t + c.delay_steps, *self._utterance(word, error))
                 self._next_check = None
+        if self._pending is not None and t >= self._pending[0]:
+            self._speak(t)
         return self.feedback
+
+    def _speak(self, t: int) -> None:
+        """Latches the pending utterance at step t, with its number; the closed loop checks again repeat_every later."""
+        _, feedback, phrase = self._pending
+        self._pending = None
+        number = len(self.utterances) + 1
+        if getattr(feedback, "understood", True):
+            # A phrase the parser cannot read reaches no policy: what it hears stays as it was, as if nothing had
+            # been said (a device does the same), so a misheard repeat cannot clear a correction.
+            self.feedback = replace(feedback, utterance=number)
+        self.phrase = None if phrase is None else replace(phrase, intent=replace(phrase.intent, utterance=number))
+        self.intent = self.feedback if self.phrase is None else self.phrase.intent
+        self.utterances.append((t, self.intent.token))
+        self._next_check = t + self.config.repeat_every if self.config.repeat_every else None

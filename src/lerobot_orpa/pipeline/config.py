@@ -120,6 +120,16 @@ class ActConfig:
         _check_size("act.steps", self.steps)
 
 
+# Each error kind of the env's failure conditions, as lerobot-orpa-perturb makes it (docs/perturb.md): an
+# execution error (action_offset), a perception error (perception_offset) and an object where no demo put it
+# (object_shift; it moves only along the table).
+ERROR_KINDS: dict[str, tuple[str, ...]] = {
+    "execution": ("--execution_fraction=1.0",),
+    "perception": ("--execution_fraction=0", "--perceived_env_state=true"),
+    "object": ("--execution_fraction=0", "--object_shift=true"),
+}
+
+
 @dataclass
 class CorrectiveConfig:
     """Flags left unset come from config_path (the project's perturb flags), then from lerobot-orpa-perturb."""
@@ -137,10 +147,17 @@ class CorrectiveConfig:
     good_fraction: float | None = None
     seed: int | None = None
     num_workers: int | None = None
+    # The error kinds the corrective data holds, one lerobot-orpa-perturb run each, merged into one dataset
+    # (ERROR_KINDS). Execution errors only by default: adding the others lowered the action_offset cell without
+    # raising the other two (docs/design.md).
+    errors: list[str] = field(default_factory=lambda: ["execution"])
     args: list[str] = field(default_factory=list)  # more lerobot-orpa-perturb flags
 
     def __post_init__(self):
         _check_size("corrective.episodes_per_demo", self.episodes_per_demo)
+        bad = [e for e in self.errors if e not in ERROR_KINDS]
+        if bad or not self.errors:
+            raise ConfigError(f"--corrective.errors={self.errors}; give some of {list(ERROR_KINDS)}")
 
 
 # lerobot-train flags of the T+R ORPA only. Undoing a turn takes up to 3.14 rad on the wrist joints, so: limits
@@ -186,7 +203,7 @@ class ActIkConfig:
 @dataclass
 class BenchmarkConfig:
     # lerobot-orpa-benchmark's failure conditions; it always runs `none` besides them.
-    conditions: list[str] = field(default_factory=lambda: ["action_offset"])
+    conditions: list[str] = field(default_factory=lambda: [c for c in CONDITIONS if c != "none"])
     n_episodes: int | None = None
     seed: int = 100_000  # eval seeds, disjoint from the demos' (0 upward)
     device: str | None = None  # default cpu on the state tier, cuda when available on the vision tier

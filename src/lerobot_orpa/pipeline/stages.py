@@ -17,8 +17,9 @@ from lerobot.utils.constants import OBS_IMAGES, OBS_STATE
 
 from lerobot_orpa.benchmark.config import BenchmarkConfig as TableConfig
 from lerobot_orpa.core.feedback import ROTATIONS, TRANSLATIONS
+from lerobot_orpa.envs.failure import OBJECT_SHIFT_DIRECTIONS
 from lerobot_orpa.pipeline.checks import checkpoint_problem, dataset_problem, results_problem
-from lerobot_orpa.pipeline.config import REPO_ROOT, PipelineConfig, config_file
+from lerobot_orpa.pipeline.config import ERROR_KINDS, REPO_ROOT, PipelineConfig, config_file
 
 PRETRAINED = Path("checkpoints") / "last" / "pretrained_model"
 
@@ -194,26 +195,56 @@ def _perturb(cfg: PipelineConfig, repo_id: str, root: Path, **overrides) -> list
             arm=c.arm,
             good_fraction=c.good_fraction,
             episodes_per_demo=c.episodes_per_demo,
-            seed=c.seed,
             num_workers=c.num_workers,
             images=cfg.tier == "vision",
-            **{"directions": c.directions, **overrides},
+            **{"directions": c.directions, "seed": c.seed, **overrides},
         ),
         *c.args,
     ]
 
 
+def _corrective_part(cfg: PipelineConfig, kind: str) -> tuple[Path, str]:
+    return cfg.out / "corrective_parts" / kind, f"local/orpa_{cfg.short}_corrective_{kind}"
+
+
 def _corrective_stages(cfg: PipelineConfig) -> list[Stage]:
-    """The corrective dataset (or the one given), and with --orpa.rotation the one with the rotation words."""
+    """One perturb run per error kind (--corrective.errors), merged by lerobot-orpa-merge into the corrective
+    dataset (or the one given), and with --orpa.rotation the one with the rotation words."""
     root, repo_id = _corrective(cfg)
-    stages = [
+    stages = []
+    if not cfg.corrective.root:
+        c = cfg.corrective
+        for k, kind in enumerate(c.errors):
+            part_root, part_id = _corrective_part(cfg, kind)
+            words = [w for w in (c.directions or TRANSLATIONS) if w in OBJECT_SHIFT_DIRECTIONS]
+            overrides = {"directions": words} if kind == "object" else {}
+            # Each kind draws its own episodes: seed, seed + 1, ... (the perturb config's seed when unset: 0).
+            seed = (c.seed or 0) + k
+            stages.append(
+                Stage(
+                    f"corrective_{kind}",
+                    part_root,
+                    lambda part_root=part_root, part_id=part_id: dataset_problem(part_root, part_id),
+                    lambda part_root=part_root, part_id=part_id, kind=kind, overrides=overrides, seed=seed: [
+                        *_perturb(cfg, part_id, part_root, seed=seed, **overrides),
+                        *ERROR_KINDS[kind],
+                    ],
+                )
+            )
+    parts = [_corrective_part(cfg, kind)[0] for kind in cfg.corrective.errors]
+    stages.append(
         Stage(
             "corrective",
             root,
             lambda: dataset_problem(root, repo_id),
-            None if cfg.corrective.root else lambda: _perturb(cfg, repo_id, root),
+            None
+            if cfg.corrective.root
+            else lambda: [
+                cli("lerobot-orpa-merge"),
+                *_flags(shards=[str(p) for p in parts], root=root, repo_id=repo_id),
+            ],
         )
-    ]
+    )
     if cfg.orpa.rotation:
         rot_root, rot_id = _corrective(cfg, rotation=True)
         # The translation data's flags, plus the rotation words at the sizes the benchmark turns a gripper by.

@@ -1,9 +1,10 @@
 """What act_ik and act_olaf share: a frozen ACT whose every action is corrected by a rule, with nothing trained.
 
-Each step the feedback gives a 6-d end-effector offset (the subclass's `ee_offset`); the joint change that moves
-the feedback's arm's grip point by it at that action is solved by IK (kinematics.StreamShift, the env fault's own
-solver) and added. Without an offset (token none, and whatever else the rule leaves alone) the action is ACT's own
-tensor, bit-identical. `write_checkpoint` saves such a policy for `lerobot-eval --policy.path`.
+Each request the operator made since they last cleared (core.ledger) gives a 6-d end-effector offset (the
+subclass's `ee_offset`), as many times as it was said; their sum per arm is the offset, and the joint change that
+moves that arm's grip point by it at that action is solved by IK (kinematics.StreamShift, the env fault's own
+solver) and added. Without an offset (nothing asked, a clear, and whatever else the rule leaves alone) the action
+is ACT's own tensor, bit-identical. `write_checkpoint` saves such a policy for `lerobot-eval --policy.path`.
 """
 
 from __future__ import annotations
@@ -19,18 +20,21 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from lerobot_orpa.core.feedback import ARMS
+from lerobot_orpa.core.feedback import ARMS, VECTOR_LIMIT
 from lerobot_orpa.errors import OutputExistsError
 from lerobot_orpa.kinematics import AlohaKinematics
 from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES, StreamShift
 from lerobot_orpa.policies.frozen_base import (
     FrozenACTConfig,
     FrozenACTPolicy,
+    Ledgers,
     PolicyConfigError,
     act_config_from_dict,
     action_affine,
     read_feedback,
 )
+
+LIMIT = np.asarray(VECTOR_LIMIT)
 
 
 def nothing_to_train(policy_type: str) -> str:
@@ -72,6 +76,7 @@ class EndEffectorCorrectionPolicy(FrozenACTPolicy):
     def reset(self):
         super().reset()
         self._shifts: dict[tuple[int, str], StreamShift] = {}  # (sample, arm) -> its current offset's shift
+        self._ledgers = Ledgers()  # what each env's operator asked for since they last cleared
 
     def forward(self, batch):
         raise PolicyConfigError(nothing_to_train(self.name))
@@ -88,19 +93,30 @@ class EndEffectorCorrectionPolicy(FrozenACTPolicy):
             shift = self._shifts[i, arm] = StreamShift(self.kinematics, arm, offset, self._resolve_rad)
         return shift.delta(q)
 
+    def _arm_offsets(self, i: int) -> dict[str, np.ndarray]:
+        """Sample i's end-effector offset per arm: every request's ee_offset, times it was said, summed (a request
+        for `both` arms counts for each)."""
+        totals: dict[str, np.ndarray] = {}
+        for request, times in self._ledgers.ledgers[i].requests.items():
+            offset = self.ee_offset(request.token, np.asarray(request.vector, dtype=np.float32))
+            if offset is None:
+                continue
+            for arm in ("left", "right") if request.arm == 0 else (ARMS[request.arm],):
+                totals[arm] = totals.get(arm, 0.0) + times * offset
+        # However often a word was said, no arm is asked to move further than a vector may say at once.
+        return {arm: np.clip(total, -LIMIT, LIMIT) for arm, total in totals.items()}
+
     def correct(self, actions: Tensor, batch: dict[str, Tensor]) -> Tensor:
-        """(B, A) normalized actions + the batch's feedback -> corrected; the same tensor if none applies."""
-        feedback = read_feedback(batch, actions.shape[0], actions.device)
-        tokens, vectors, arms = (x.cpu().numpy() for x in (feedback.token, feedback.vector, feedback.arm))
-        offsets = [self.ee_offset(int(tokens[i]), vectors[i]) for i in range(actions.shape[0])]
-        if all(o is None for o in offsets):
+        """(B, A) normalized actions + what the operators asked for so far -> corrected; the same tensor if
+        nothing applies."""
+        self._ledgers.hear(read_feedback(batch, actions.shape[0], actions.device))
+        offsets = [self._arm_offsets(i) for i in range(actions.shape[0])]
+        if not any(offsets):
             return actions
         joints = (self.action_offset + self.action_scale * actions).double().cpu().numpy()
         delta = np.zeros_like(joints)
-        for i, offset in enumerate(offsets):
-            if offset is None:
-                continue
-            for arm in ("left", "right") if arms[i] == 0 else (ARMS[arms[i]],):
+        for i, arms in enumerate(offsets):
+            for arm, offset in arms.items():
                 delta[i] += self._joint_delta(i, joints[i], arm, offset)
         step = torch.as_tensor(delta, dtype=actions.dtype, device=actions.device) / self.action_scale
         return actions + step

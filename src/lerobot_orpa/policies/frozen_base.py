@@ -27,6 +27,7 @@ from lerobot_orpa.core.feedback import (
     ARMS,
     FEEDBACK_ARM,
     FEEDBACK_TOKEN,
+    FEEDBACK_UTTERANCE,
     FEEDBACK_VECTOR,
     NONE,
     VECTOR_DIM,
@@ -34,6 +35,7 @@ from lerobot_orpa.core.feedback import (
     VOCAB,
     FeedbackError,
 )
+from lerobot_orpa.core.ledger import FeedbackLedger, Request
 from lerobot_orpa.errors import ConfigError, OrpaError
 
 
@@ -232,18 +234,36 @@ class FeedbackBatch:
     token: Tensor  # (B,) long
     vector: Tensor  # (B, 6) float
     arm: Tensor  # (B,) long
+    utterance: Tensor | None = None  # (B,) long; None: the batch numbers no utterances
 
     @property
     def given(self) -> Tensor:
         return self.token != NONE
 
-    def same_as(self, other: FeedbackBatch | None) -> bool:
-        return (
-            other is not None
-            and torch.equal(self.token, other.token)
-            and torch.equal(self.vector, other.vector)
-            and torch.equal(self.arm, other.arm)
-        )
+
+class Ledgers:
+    """One core.ledger.FeedbackLedger per sample of the batch a policy is stepped with, since its last reset."""
+
+    def __init__(self):
+        self.ledgers: list[FeedbackLedger] = []
+
+    def hear(self, feedback: FeedbackBatch) -> bool:
+        """This step's feedback, sample by sample; True if any sample's requests changed. A batch of another size
+        than the last is a new set of channels."""
+        n = feedback.token.shape[0]
+        if len(self.ledgers) != n:
+            self.ledgers = [FeedbackLedger() for _ in range(n)]
+        token, arm, vector = (x.cpu().numpy() for x in (feedback.token, feedback.arm, feedback.vector))
+        utterance = np.zeros(n, np.int64) if feedback.utterance is None else feedback.utterance.cpu().numpy()
+        changed = [ledger.hear(token[i], vector[i], arm[i], utterance[i]) for i, ledger in enumerate(self.ledgers)]
+        return any(changed)
+
+    def requests(self) -> list[tuple[int, Request, int]]:
+        """(sample, request, times said) for every request of every sample."""
+        return [(i, r, n) for i, ledger in enumerate(self.ledgers) for r, n in ledger.requests.items()]
+
+    def reset(self) -> None:
+        self.ledgers = []
 
 
 def _numbers(batch: dict[str, Tensor], key: str, device, what: str) -> Tensor:
@@ -284,8 +304,13 @@ def read_feedback(batch: dict[str, Tensor], n: int, device: torch.device) -> Fee
         batch, FEEDBACK_TOKEN, len(VOCAB), n, device, f"an index into {list(VOCAB)} (feedback.TOKEN_ID[word])"
     )
     arm = _integral(batch, FEEDBACK_ARM, len(ARMS), n, device, "0 (both), 1 (left) or 2 (right)")
+    utterance = None
+    if batch.get(FEEDBACK_UTTERANCE) is not None:
+        what = "the utterance's number in the episode, an int >= 0 (feedback.Feedback.utterance)"
+        utterance = _integral(batch, FEEDBACK_UTTERANCE, 2**31, n, device, what)
     if batch.get(FEEDBACK_VECTOR) is None:
-        return FeedbackBatch(token=token, vector=torch.zeros(n, VECTOR_DIM, device=device), arm=arm)
+        vector = torch.zeros(n, VECTOR_DIM, device=device)
+        return FeedbackBatch(token=token, vector=vector, arm=arm, utterance=utterance)
     what = f"({n}, {VECTOR_DIM}) numbers: dx, dy, dz [m], droll, dpitch, dyaw [rad]"
     vector = _numbers(batch, FEEDBACK_VECTOR, device, what)
     if tuple(vector.shape) != (n, VECTOR_DIM) and not (n == 1 and tuple(vector.shape) == (VECTOR_DIM,)):
@@ -298,7 +323,7 @@ def read_feedback(batch: dict[str, Tensor], n: int, device: torch.device) -> Fee
     # Clipped in the given precision: a float64 1e300 is finite there, but inf once cast to float32.
     limit = torch.tensor(VECTOR_LIMIT, dtype=vector.dtype, device=device)
     vector = vector.clamp(-limit, limit).float()
-    return FeedbackBatch(token=token, vector=vector, arm=arm)
+    return FeedbackBatch(token=token, vector=vector, arm=arm, utterance=utterance)
 
 
 class FrozenACTPolicy(PreTrainedPolicy):

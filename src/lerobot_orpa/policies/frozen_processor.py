@@ -19,7 +19,7 @@ from lerobot.processor import (
 from lerobot.processor.factory import make_policy_processor_pipelines
 from lerobot.utils.constants import ACTION
 
-from lerobot_orpa.core.feedback import FEEDBACK_ARM, FEEDBACK_KEYS, FEEDBACK_TOKEN
+from lerobot_orpa.core.feedback import FEEDBACK_ARM, FEEDBACK_KEYS, FEEDBACK_TOKEN, FEEDBACK_UTTERANCE
 from lerobot_orpa.policies.frozen_base import FrozenACTConfig, act_config_from_dict, read_base_stats
 
 
@@ -44,7 +44,7 @@ class FeedbackBatchStep(ObservationProcessorStep):
                 continue
             if value.dtype == torch.bool or value.is_complex():
                 continue
-            index = key in (FEEDBACK_TOKEN, FEEDBACK_ARM)
+            index = key in (FEEDBACK_TOKEN, FEEDBACK_ARM, FEEDBACK_UTTERANCE)
             if value.dim() <= 1:
                 # One index per sample: a frame's () or (1,) and a training batch's (B,) (lerobot collates the
                 # (1,)-shaped feature so) become (B, 1); a frame's (6,) vector becomes (1, 6).

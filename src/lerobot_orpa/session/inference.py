@@ -2,16 +2,18 @@
 
 lerobot-rollout hands each tick's observation frame (built by build_dataset_frame, which drops the
 feedback keys) to an InferenceEngine. FeedbackInference wraps the sync engine: it polls the device for
-this control step, adds observation.feedback.token/.vector/.arm to the frame (and, on a sim robot,
-observation.environment_state if the policy reads it), then lets lerobot run pre-processor,
-select_action and post-processor as usual. act_orpa re-corrects its queued chunk when the feedback
-changes, so the action returned for the step a key press is first polled at already reflects it.
+this control step, adds observation.feedback.token/.vector/.arm/.utterance to the frame (and, on a sim
+robot, observation.environment_state if the policy reads it), then lets lerobot run pre-processor,
+select_action and post-processor as usual. act_orpa re-corrects its queued chunk at every new utterance
+(the same key pressed again is one), so the action returned for the step a key press is first polled at
+already reflects it.
 """
 
 from __future__ import annotations
 
 import logging
 import time
+from collections import deque
 
 import numpy as np
 import torch
@@ -35,8 +37,8 @@ class FeedbackInference(InferenceEngine):
         self.step = 0
         self.feedback: Feedback = NO_FEEDBACK
         self.said: list[str] = []  # the sentences that took effect with the last action
-        self._last_action_at: float | None = None
-        self.latencies: list[dict] = []  # one per feedback change: steps and ms until the action reflecting it
+        self._action_times: deque[float] = deque(maxlen=256)  # when the last actions left, for latency
+        self.latencies: list[dict] = []  # one per utterance: steps and ms until the action reflecting it
         self._episode = getattr(robot, "episode", 0)
         self._needs_env_state = OBS_ENV_STATE in policy_inputs
         if self._needs_env_state and OBS_ENV_STATE not in getattr(robot, "environment_features", {}):
@@ -72,7 +74,7 @@ class FeedbackInference(InferenceEngine):
             self.inner.reset()
             self._begin_episode()
         feedback = self.device.poll(self.step)
-        changed = feedback is not self.feedback
+        changed = feedback.utterance != self.feedback.utterance  # a new utterance, even of the same word
         self.feedback, self.said = feedback, self.device.said
         frame = {**obs_frame, **feedback.as_frame()}
         if self._needs_env_state:
@@ -80,18 +82,29 @@ class FeedbackInference(InferenceEngine):
         action = self.inner.get_action(frame)
         now = time.perf_counter()
         if changed and not self.device.failed and self.device.changed_at is not None:
-            # Actions that left after the feedback arrived but do not reflect it: 0 = the very next one does.
-            missed = int(self._last_action_at is not None and self.device.changed_at < self._last_action_at)
+            # Actions that left after the utterance arrived but do not reflect it: 0 = the very next one does
+            # (more than 1 only for an utterance that waited for one said before it in the same step).
+            missed = sum(t > self.device.changed_at for t in self._action_times)
             delay_ms = (now - self.device.changed_at) * 1000
-            self.latencies.append({"step": self.step, "token": feedback.token, "missed_steps": missed, "ms": delay_ms})
+            self.latencies.append(
+                {
+                    "step": self.step,
+                    "token": feedback.token,
+                    "utterance": feedback.utterance,
+                    "missed_steps": missed,
+                    "ms": delay_ms,
+                }
+            )
             logger.info(
-                "operator feedback %s acted on at step %d: %d actions missed it, %.1f ms after it arrived",
+                "operator feedback %s (utterance %d) acted on at step %d: %d actions missed it, %.1f ms after it "
+                "arrived",
                 feedback.token,
+                feedback.utterance,
                 self.step,
                 missed,
                 delay_ms,
             )
-        self._last_action_at = now
+        self._action_times.append(now)
         self.step += 1
         return action
 

@@ -19,6 +19,7 @@ from lerobot_orpa.policies.frozen_base import (
     BatchError,
     FeedbackBatch,
     FrozenACTPolicy,
+    Ledgers,
     PolicyConfigError,
     read_base_stats,
     read_feedback,
@@ -32,7 +33,12 @@ RELATIVE_FLOOR_RAD = 0.01
 
 
 class ActOrpaPolicy(FrozenACTPolicy):
-    """ORPA: a_final = a_base + clamp(g(f(feedback), obs, a_base)), and exactly a_base without feedback."""
+    """ORPA: a_final = a_base + clamp(sum over requests r of n_r * g(f(r), obs, a_base)), and exactly a_base while
+    nothing is asked.
+
+    The requests are what the operator asked for since they last cleared (core.ledger): each new utterance of a
+    word adds one, so "too left" said again asks for that correction again on top; `good` holds them; `none`
+    drops them. The clamp bounds the total."""
 
     config_class = ActOrpaConfig
     name = "act_orpa"
@@ -128,7 +134,7 @@ class ActOrpaPolicy(FrozenACTPolicy):
         self._chunk: Tensor | None = None  # (B, n_action_steps, A) the base's actions, normalized; (B, 1, A) ensembled
         self._context: dict[str, Tensor | list[Tensor] | None] = {}
         self._final: Tensor | None = None
-        self._feedback: FeedbackBatch | None = None
+        self._ledgers = Ledgers()  # what each env's operator asked for since they last cleared
         self._step = 0
 
     def _keep_backbone_features(self, module, inputs, output) -> None:
@@ -144,59 +150,90 @@ class ActOrpaPolicy(FrozenACTPolicy):
         maps, self._image_features = self._image_features, []
         return chunk, [m.mean(dim=(2, 3)) for m in maps]
 
-    def _residual(self, feedback: FeedbackBatch, base_chunk: Tensor, context: dict) -> Tensor:
-        """The clamped residual, in the base's normalized action units whatever policy.residual_units is."""
+    def _raw_residual(self, feedback: FeedbackBatch, base_chunk: Tensor, context: dict) -> Tensor:
+        """The updater's residual for each sample's feedback, unclamped, in the base's normalized action units."""
         latent = self.encoder(feedback.token, feedback.vector, feedback.arm)
         residual = self.updater(latent, base_chunk, **context)
-        if self.config.residual_units == "joint":
-            residual = residual / self.action_scale
+        return residual / self.action_scale if self.config.residual_units == "joint" else residual
+
+    def _clamped(self, residual: Tensor) -> Tensor:
         limit = self.residual_clamp / self.action_scale
         return residual.clamp(-limit, limit)
 
-    def _corrected(self, feedback: FeedbackBatch, base_chunk: Tensor, context: dict) -> Tensor:
-        """base + residual where feedback was given; the base itself, untouched, where it was not."""
-        given = feedback.given
-        if not given.any():
+    def _residual(self, feedback: FeedbackBatch, base_chunk: Tensor, context: dict) -> Tensor:
+        """The clamped residual for one utterance a sample (training), whatever policy.residual_units is."""
+        return self._clamped(self._raw_residual(feedback, base_chunk, context))
+
+    def _requested(self, base_chunk: Tensor, context: dict) -> tuple[Tensor, Tensor] | None:
+        """(residual, asked): the sum of every request's residual, each as many times as it was said, clamped in
+        total, and which samples asked for anything; None if none did. Each request is read on the same chunk
+        and observation, so its size comes from what they show now."""
+        rows = self._ledgers.requests()
+        if not rows:
+            return None
+        device = base_chunk.device
+        index = torch.tensor([i for i, _, _ in rows], device=device)
+        feedback = FeedbackBatch(
+            token=torch.tensor([r.token for _, r, _ in rows], device=device),
+            vector=torch.tensor([r.vector for _, r, _ in rows], dtype=torch.float32, device=device),
+            arm=torch.tensor([r.arm for _, r, _ in rows], device=device),
+        )
+        times = torch.tensor([n for _, _, n in rows], dtype=base_chunk.dtype, device=device)
+        rows_context = {
+            key: None if value is None else [v[index] for v in value] if isinstance(value, list) else value[index]
+            for key, value in context.items()
+        }
+        each = self._raw_residual(feedback, base_chunk[index], rows_context) * times[:, None, None]
+        total = torch.zeros_like(base_chunk).index_add(0, index, each)
+        asked = torch.zeros(base_chunk.shape[0], dtype=torch.bool, device=device)
+        asked[index] = True
+        return self._clamped(total), asked
+
+    def _corrected(self, base_chunk: Tensor, context: dict) -> Tensor:
+        """base + the requests' residual where a sample asked for a correction; the base itself, untouched, where
+        it did not (or cleared what it asked)."""
+        requested = self._requested(base_chunk, context)
+        if requested is None:
             return base_chunk
-        residual = self._residual(feedback, base_chunk, context)
-        return torch.where(given[:, None, None], base_chunk + residual, base_chunk)
+        residual, asked = requested
+        return torch.where(asked[:, None, None], base_chunk + residual, base_chunk)
 
     def _predict_action_chunk(self, batch: dict[str, Tensor]) -> Tensor:
         chunk, pooled = self._base_chunk(batch)
-        feedback = read_feedback(batch, chunk.shape[0], chunk.device)
-        return self._finite(self._corrected(feedback, chunk, self._context_of(batch, pooled)), batch)
+        self._ledgers.hear(read_feedback(batch, chunk.shape[0], chunk.device))
+        return self._finite(self._corrected(chunk, self._context_of(batch, pooled)), batch)
 
     def _select_action(self, batch: dict[str, Tensor]) -> Tensor:
-        """ACT's chunk queue; feedback that changes mid-chunk re-corrects the rest of the chunk at once,
-        from the chunk's own context, without re-running the base."""
+        """ACT's chunk queue; a new utterance mid-chunk re-corrects the rest of the chunk at once, from the
+        chunk's own context, without re-running the base."""
         if self.base.config.temporal_ensemble_coeff is not None:
             return self._ensembled_action(batch)
         if self._chunk is None or self._step >= self.config.n_action_steps:
             chunk, pooled = self._base_chunk(batch)
             self._chunk = chunk
             self._context = self._context_of(batch, pooled)
-            self._feedback = None
+            self._final = None
             self._step = 0
-        feedback = read_feedback(batch, self._chunk.shape[0], self._chunk.device)
-        if not feedback.same_as(self._feedback):
-            final = self._corrected(feedback, self._chunk, self._context)[:, : self.config.n_action_steps]
-            self._final = self._finite(final, batch)  # once per chunk, not once per step
-            self._feedback = feedback
+        changed = self._ledgers.hear(read_feedback(batch, self._chunk.shape[0], self._chunk.device))
+        if changed or self._final is None:
+            final = self._corrected(self._chunk, self._context)[:, : self.config.n_action_steps]
+            self._final = self._finite(final, batch)  # once per chunk or utterance, not once per step
         action = self._final[:, self._step]
         self._step += 1
         return action
 
     def _ensembled_action(self, batch: dict[str, Tensor]) -> Tensor:
         """A base that ensembles its chunks (ACT's temporal_ensemble_coeff) re-plans every step: its own
-        ensembled action, plus the first step of the residual predicted on this step's chunk. The residual
-        is not ensembled, so a correction acts in full from the step its feedback arrives."""
+        ensembled action, plus the first step of the requests' residual predicted on this step's chunk. The
+        residual is not ensembled, so a correction acts in full from the step its utterance arrives."""
         chunk, pooled = self._base_chunk(batch)
         action = self.base.temporal_ensembler.update(chunk)
         self._chunk, self._step = action[:, None], 1
-        feedback = read_feedback(batch, chunk.shape[0], chunk.device)
-        if feedback.given.any():
-            residual = self._residual(feedback, chunk, self._context_of(batch, pooled))[:, 0]
-            action = torch.where(feedback.given[:, None], action + residual, action)
+        self._ledgers.hear(read_feedback(batch, chunk.shape[0], chunk.device))
+        requested = self._requested(chunk, self._context_of(batch, pooled))
+        if requested is not None:
+            residual, asked = requested
+            action = torch.where(asked[:, None], action + residual[:, 0], action)
         return self._finite(action, batch)
 
     def base_action(self) -> Tensor:
