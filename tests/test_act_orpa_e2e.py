@@ -66,7 +66,8 @@ def load_trained(ckpt: Path):
 
 
 def chunk_for(policy, pre, post, obs: dict, word: str) -> np.ndarray:
-    """The unnormalized corrected chunk for one observation and one word."""
+    """The unnormalized corrected chunk for one observation and one word, said first in an episode."""
+    policy.reset()
     batch = pre({**obs, **{k: torch.from_numpy(v) for k, v in feedback_frame(word).items()}})
     chunk = policy.predict_action_chunk(batch)
     return torch.stack([post(chunk[:, i]) for i in range(chunk.shape[1])], 1)[0].numpy()
@@ -122,7 +123,9 @@ def test_training_learns_each_tokens_offset_and_keeps_the_base_intact(tmp_path, 
     for obs_np, chunk in scenes:
         obs = {k: torch.from_numpy(v) for k, v in obs_np.items()}
         assert np.array_equal(chunk_for(policy, pre, post, obs, "none"), chunk)
-        for w in WORDS:
+        # `good` asks for nothing at deployment (it holds what was asked; here nothing was): the base's chunk.
+        assert np.array_equal(chunk_for(policy, pre, post, obs, "good"), chunk)
+        for w in (w for w in WORDS if w != "good"):
             errors.append(np.abs(chunk_for(policy, pre, post, obs, w) - (chunk[0] + offsets[w])).mean())
     # offsets are uniform in ±0.2 rad (mean |offset| 0.1): recovered to a fifth of that on average
     assert np.mean(errors) < 0.02, errors

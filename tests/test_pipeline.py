@@ -298,12 +298,8 @@ def test_quick_pipeline_outputs_feed_the_next_stage(quick_run):
     corrective = LeRobotDataset("local/orpa_transfer_corrective", root=out / "corrective")
     assert corrective.features["observation.perturbed_action"]["shape"] == (14,)  # one row a frame
     assert "observation.feedback.token" in corrective.features
-    kinds = [json.loads(line) for line in (out / "corrective/meta/orpa_episodes.jsonl").read_text().splitlines()]
-    assert {(r["perceived_env_state"], r["object_shift"]) for r in kinds} == {
-        (False, False),
-        (True, False),
-        (False, True),
-    }
+    made = [json.loads(line) for line in (out / "corrective/meta/orpa_episodes.jsonl").read_text().splitlines()]
+    assert {(r["perceived_env_state"], r["object_shift"]) for r in made} == {(False, False)}  # execution errors only
     records = (out / "corrective_rot/meta/orpa_episodes.jsonl").read_text().splitlines()
     rot_words = {json.loads(line)["word"] for line in records}
     assert rot_words and rot_words <= {"good", *DIRECTIONS}
@@ -358,6 +354,6 @@ def test_second_run_skips_every_stage_and_changes_nothing(quick_run, capsys):
     out, _ = quick_run
     before = _snapshot(out)
     done = pipeline(quick_config(out))
-    assert set(done.values()) == {"skipped"} and len(done) == 11
+    assert set(done.values()) == {"skipped"} and len(done) == 12
     assert _snapshot(out) == before
     assert "ACT+ORPA" in capsys.readouterr().out  # the table is printed again from table.txt

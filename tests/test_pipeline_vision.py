@@ -34,10 +34,10 @@ def test_vision_tier_quick_runs_end_to_end(tmp_path):
         demos=DemosConfig(num_episodes=2, num_workers=0),
         act=ActConfig(steps=2),
         orpa=OrpaConfig(steps=2),
-        benchmark=BenchmarkConfig(n_episodes=1),
+        benchmark=BenchmarkConfig(n_episodes=1, conditions=["action_offset"]),
     )
     done = pipeline(cfg)
-    assert set(done.values()) == {"ran"} and len(done) == 11
+    assert set(done.values()) == {"ran"} and len(done) == 12
     height, width = PRESETS[("vision", True)].image_size
     demos = LeRobotDataset("local/orpa_transfer_demos", root=out / "demos")
     assert demos.features["observation.images.top"]["shape"] == (height, width, 3)

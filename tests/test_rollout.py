@@ -116,16 +116,16 @@ def load(root: Path) -> tuple[LeRobotDataset, np.ndarray, np.ndarray]:
     return ds, np.asarray(ds.hf_dataset["action"]), np.asarray(ds.hf_dataset[FEEDBACK_TOKEN]).reshape(-1)
 
 
-def test_too_left_changes_the_next_action_by_the_clamped_residual(checkpoints, tmp_path):
-    base, orpa = checkpoints
-    events = tmp_path / "events.jsonl"
-    events.write_text(json.dumps({"step": FEEDBACK_STEP, "token": "too_left", "magnitude": 0.02, "arm": "left"}))
+def scripted_rollout(orpa, tmp_path, events: str, seconds: int = 2) -> subprocess.CompletedProcess:
+    """lerobot-orpa-rollout of `orpa` into tmp_path/ds with a scripted device reading `events` (JSON lines)."""
+    path = tmp_path / "events.jsonl"
+    path.write_text(events)
     proc = subprocess.run(
         [
             str(BIN / "lerobot-orpa-rollout"),
-            *rollout_args(orpa, tmp_path / "ds"),
+            *rollout_args(orpa, tmp_path / "ds", seconds),
             "--feedback.type=scripted",
-            f"--feedback.path={events}",
+            f"--feedback.path={path}",
         ],
         env={**os.environ, **ENV},
         capture_output=True,
@@ -134,6 +134,13 @@ def test_too_left_changes_the_next_action_by_the_clamped_residual(checkpoints, t
         stdin=subprocess.DEVNULL,
     )
     assert proc.returncode == 0, proc.stderr[-4000:]
+    return proc
+
+
+def test_too_left_changes_the_next_action_by_the_clamped_residual(checkpoints, tmp_path):
+    base, orpa = checkpoints
+    event = {"step": FEEDBACK_STEP, "token": "too_left", "magnitude": 0.02, "arm": "left"}
+    proc = scripted_rollout(orpa, tmp_path, json.dumps(event))
     assert "acted on at step 10: 0 actions missed it" in proc.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ds", "events.jsonl"]  # no staging folder, no lock
     ds, actions, tokens = load(tmp_path / "ds")
@@ -227,22 +234,7 @@ def test_rollout_with_a_repeated_key_press_changes_the_action_twice(checkpoints,
     base, _ = checkpoints
     orpa = save_orpa(base, tmp_path / "orpa", "constant")
     first, second = 4, 8
-    events = tmp_path / "events.jsonl"
-    events.write_text(f'{{"step": {first}, "key": "a"}}\n{{"step": {second}, "key": "a"}}\n')
-    proc = subprocess.run(
-        [
-            str(BIN / "lerobot-orpa-rollout"),
-            *rollout_args(orpa, tmp_path / "ds", seconds=4),
-            "--feedback.type=scripted",
-            f"--feedback.path={events}",
-        ],
-        env={**os.environ, **ENV},
-        capture_output=True,
-        text=True,
-        timeout=600,
-        stdin=subprocess.DEVNULL,
-    )
-    assert proc.returncode == 0, proc.stderr[-4000:]
+    proc = scripted_rollout(orpa, tmp_path, f'{{"step": {first}, "key": "a"}}\n{{"step": {second}, "key": "a"}}\n', 4)
     assert f"too_left (utterance 1) acted on at step {first}: 0 actions missed it" in proc.stderr
     assert f"too_left (utterance 2) acted on at step {second}: 0 actions missed it" in proc.stderr
     ds, actions, tokens = load(tmp_path / "ds")
