@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lerobot_orpa.core.feedback import ARMS, DIRECTIONS, ROTATIONS, VECTOR_DIM
+from lerobot_orpa.core.feedback import ARMS, DIRECTIONS, OPPOSITE, ROTATIONS, VECTOR_DIM
 from lerobot_orpa.language import lexicon as lx
 from lerobot_orpa.language.lexicon import Item
 from lerobot_orpa.language.tokens import prepare, quantities, words
@@ -357,7 +357,8 @@ def _reading(items: list[Item], has_question: bool) -> Reading:
     if mentions:
         tokens = {}
         for m in mentions:
-            tokens.setdefault(lx.FAMILY_TOKEN[m.family if m.describes else lx.OPPOSITE[m.family]], m)
+            token = lx.FAMILY_TOKEN[m.family]
+            tokens.setdefault(token if m.describes else OPPOSITE[token], m)
         if len(tokens) > 1:
             names = sorted(tokens, key=list(DIRECTIONS).index)
             opposite = any(DIRECTIONS[a] @ DIRECTIONS[b] < 0 for a in names for b in names)

@@ -42,8 +42,8 @@ class Item:
     flags: frozenset = frozenset()
 
 
-# Families: a direction word names one; `FAMILY_TOKEN` is the word describing it as an error, `OPPOSITE` the family
-# a request for it corrects (asking for "up" says the error is `too_low`).
+# Families: a direction word names one; `FAMILY_TOKEN` is the word describing it as an error (a request for it
+# corrects the opposite word, core.feedback.OPPOSITE: asking for "up" says the error is `too_low`).
 FAMILY_TOKEN = {
     "left": "too_left",
     "right": "too_right",
@@ -55,18 +55,6 @@ FAMILY_TOKEN = {
     "ccw": "too_ccw",
     "pitch_up": "tilted_up",
     "pitch_down": "tilted_down",
-}
-OPPOSITE = {
-    "left": "right",
-    "right": "left",
-    "far": "close",
-    "close": "far",
-    "high": "low",
-    "low": "high",
-    "cw": "ccw",
-    "ccw": "cw",
-    "pitch_up": "pitch_down",
-    "pitch_down": "pitch_up",
 }
 assert set(FAMILY_TOKEN.values()) == set(DIRECTIONS)
 VERTICAL = {"high": "pitch_up", "low": "pitch_down"}  # what up / down mean next to a pitch word ("tilt it up")

@@ -77,6 +77,7 @@ class EndEffectorCorrectionPolicy(FrozenACTPolicy):
         super().reset()
         self._shifts: dict[tuple[int, str], StreamShift] = {}  # (sample, arm) -> its current offset's shift
         self._ledgers = Ledgers()  # what each env's operator asked for since they last cleared
+        self._offsets: list[dict[str, np.ndarray]] | None = None  # per sample, the ledger's offset per arm
 
     def forward(self, batch):
         raise PolicyConfigError(nothing_to_train(self.name))
@@ -109,8 +110,9 @@ class EndEffectorCorrectionPolicy(FrozenACTPolicy):
     def correct(self, actions: Tensor, batch: dict[str, Tensor]) -> Tensor:
         """(B, A) normalized actions + what the operators asked for so far -> corrected; the same tensor if
         nothing applies."""
-        self._ledgers.hear(read_feedback(batch, actions.shape[0], actions.device))
-        offsets = [self._arm_offsets(i) for i in range(actions.shape[0])]
+        if self._ledgers.hear(read_feedback(batch, actions.shape[0], actions.device)) or self._offsets is None:
+            self._offsets = [self._arm_offsets(i) for i in range(actions.shape[0])]  # once per utterance
+        offsets = self._offsets
         if not any(offsets):
             return actions
         joints = (self.action_offset + self.action_scale * actions).double().cpu().numpy()

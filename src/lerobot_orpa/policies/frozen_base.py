@@ -249,14 +249,15 @@ class Ledgers:
 
     def hear(self, feedback: FeedbackBatch) -> bool:
         """This step's feedback, sample by sample; True if any sample's requests changed. A batch of another size
-        than the last is a new set of channels."""
+        than the last is a new set of channels (True too: what was derived from the old ones is stale)."""
         n = feedback.token.shape[0]
-        if len(self.ledgers) != n:
+        fresh = len(self.ledgers) != n
+        if fresh:
             self.ledgers = [FeedbackLedger() for _ in range(n)]
         token, arm, vector = (x.cpu().numpy() for x in (feedback.token, feedback.arm, feedback.vector))
         utterance = np.zeros(n, np.int64) if feedback.utterance is None else feedback.utterance.cpu().numpy()
         changed = [ledger.hear(token[i], vector[i], arm[i], utterance[i]) for i, ledger in enumerate(self.ledgers)]
-        return any(changed)
+        return fresh or any(changed)
 
     def requests(self) -> list[tuple[int, Request, int]]:
         """(sample, request, times said) for every request of every sample."""
