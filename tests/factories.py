@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 
 import numpy as np
@@ -142,3 +143,23 @@ def feedback_frame(word: str, magnitude: float = 0.02, arm: int = 1) -> dict:
     if word in ("none", "good"):
         return Feedback(token=word, arm=arm).as_frame()
     return Feedback.directional(word, magnitude, arm).as_frame()
+
+
+def fault_of(env):
+    """An aloha_orpa env's action_offset fault (envs.ActionOffset; None under other conditions). Private state:
+    no policy sees it; tests and the oracle tools (tools/_oracle.py) do."""
+    return env._execute
+
+
+def cancel(env, action, iterations: int = 4) -> np.ndarray:
+    """The command whose execution under the env's fault, at this step, is `action`: fixed-point iterations of
+    command = action - delta(command) on shallow copies of the fault's StreamShift, so its own state is left as it
+    was (delta() rebinds its arrays, so a copy's are its own). Subtracting the last change alone is not enough: the
+    stream re-solves at the new command, and that left a 0.2 rad turn's gripper 2 cm and 0.1 rad off after 30 steps
+    (tests/test_env.py)."""
+    shift = fault_of(env)._shift
+    action = np.asarray(action, dtype=np.float64)
+    command = action - shift.applied
+    for _ in range(iterations):
+        command = action - copy.copy(shift).delta(command)
+    return command

@@ -23,6 +23,7 @@ from lerobot_orpa.core.feedback import (
     FEEDBACK_VECTOR,
     TOKEN_ID,
 )
+from lerobot_orpa.core.robot import ARM_JOINTS
 from lerobot_orpa.core.tasks import sample_object_pose
 from lerobot_orpa.errors import OutputExistsError
 from lerobot_orpa.kinematics import AlohaKinematics
@@ -284,3 +285,31 @@ def test_a_word_said_again_moves_the_gripper_as_far_again_good_holds_and_clear_r
         np.testing.assert_allclose(moved, -DIRECTIONS["too_left"][:3] * 0.02 * times, atol=0.004)
     _, untouched = said("none", 4)
     assert untouched
+
+
+@pytest.mark.parametrize("off", ["left", "right"])
+def test_a_word_naming_no_arm_moves_only_the_arm_off_its_last_command(checkpoints, demo_action, off):
+    """The state one step after an action shows the `off` arm 0.1 rad a joint away from it (an execution error):
+    too_left with arm 0 then moves that arm's grip point alone, as if it had been named."""
+    policy = load(checkpoints["discrete"])
+    pre, post = make_pre_post_processors(policy.config, pretrained_path=str(checkpoints["discrete"]))
+    env_state = torch.zeros(1, 7)
+    first = pre({"observation.state": torch.zeros(1, 14), "observation.environment_state": env_state})
+    base = ACTPolicy.from_pretrained(checkpoints["base"]).eval()
+    policy.reset()
+    sent = post(policy.select_action(first))
+    base.select_action(first)  # the base at the same place in its chunk queue
+    state = sent.clone()
+    state[0, ARM_JOINTS[off]] += 0.1
+    word = {
+        FEEDBACK_TOKEN: torch.tensor([[TOKEN_ID["too_left"] * 1.0]]),
+        FEEDBACK_ARM: torch.tensor([[0.0]]),
+        FEEDBACK_UTTERANCE: torch.tensor([[1.0]]),
+    }
+    batch = pre({"observation.state": state, "observation.environment_state": env_state, **word})
+    corrected = post(policy.select_action(batch))[0].double().numpy()
+    plain = post(base.select_action(batch))[0].double().numpy()
+    other = "left" if off == "right" else "right"
+    np.testing.assert_array_equal(corrected[ARM_JOINTS[other]], plain[ARM_JOINTS[other]])
+    moved = KIN.fk(corrected, off)[0] - KIN.fk(plain, off)[0]
+    np.testing.assert_allclose(moved, -DIRECTIONS["too_left"][:3] * 0.02, atol=0.004)

@@ -23,6 +23,7 @@ from lerobot_orpa.core.feedback import (
     Feedback,
     FeedbackError,
 )
+from lerobot_orpa.core.robot import ARM_JOINTS
 from lerobot_orpa.policies.act_orpa.configuration_act_orpa import ActOrpaConfig
 from lerobot_orpa.policies.act_orpa.modeling_act_orpa import RELATIVE_FLOOR_RAD, ActOrpaPolicy
 from lerobot_orpa.policies.act_orpa.processor_act_orpa import make_act_orpa_pre_post_processors
@@ -82,6 +83,14 @@ def run_episode(policy, pre, post, frames):
     return [post(policy.select_action(pre(f))) for f in frames]
 
 
+def own_base(policy: ActOrpaPolicy) -> ACTPolicy:
+    """The base ACT act_orpa was built on, loaded on its own and reset: fed act_orpa's preprocessed batches, its
+    select_action is the base's own (normalized) action at each step, the one the residual is added to."""
+    act = ACTPolicy.from_pretrained(policy.config.base_policy_path)
+    act.reset()
+    return act
+
+
 def test_no_feedback_is_bit_identical_to_the_base_over_an_episode(base, orpa):
     policy, pre, post = orpa
     act = ACTPolicy.from_pretrained(base)
@@ -100,19 +109,22 @@ def test_feedback_mid_chunk_corrects_the_very_next_action_without_rerunning_the_
     calls = []
     policy.base.model.register_forward_hook(lambda *a: calls.append(1))
     frames = observations(5)
+    fb = Feedback.directional("too_left", 0.02, arm="left")
+    batches = [pre(f) for f in (*frames[:2], with_feedback(frames[2], fb), with_feedback(frames[3], Feedback()))]
     policy.reset()
-    plain = [policy.select_action(pre(f)) for f in frames[:2]]
+    plain = [policy.select_action(b) for b in batches[:2]]
     base_chunk = policy._chunk.clone()
     assert len(calls) == 1
-    fb = Feedback.directional("too_left", 0.02, arm="left")
-    corrected = policy.select_action(pre(with_feedback(frames[2], fb)))
+    corrected = policy.select_action(batches[2])
     assert len(calls) == 1, "the base must not be re-run for a feedback change"
     assert torch.equal(plain[1], base_chunk[:, 1])
     assert not torch.equal(corrected, base_chunk[:, 2])
-    assert torch.equal(policy.base_action(), base_chunk[:, 2])  # the base's own action under the correction
     # Cleared again: back to the base's own action for the rest of the chunk.
-    cleared = policy.select_action(pre(with_feedback(frames[3], Feedback())))
+    cleared = policy.select_action(batches[3])
     assert torch.equal(cleared, base_chunk[:, 3])
+    own = own_base(policy)
+    for t, b in enumerate(batches):  # the chunk corrected is the base's own, step for step
+        assert torch.equal(own.select_action(b), base_chunk[:, t])
 
 
 @pytest.fixture(scope="module")
@@ -137,17 +149,19 @@ def test_a_base_that_ensembles_its_chunks_is_followed_step_by_step(ensembling_ba
 
     fb = Feedback.directional("too_left", 0.02, arm="left")
     policy.reset()
+    own = own_base(policy)
     for t, frame in enumerate(frames):
         batch = pre(with_feedback(frame, fb) if t >= 10 else frame)
         action = policy.select_action(batch)
-        assert torch.equal(post(policy.base_action()), expected[t])
+        base_action = own.select_action(batch)
+        assert torch.equal(post(base_action), expected[t])
         if t < 10:
-            assert torch.equal(action, policy.base_action())
+            assert torch.equal(action, base_action)
         else:
             chunk = policy.base.predict_action_chunk(batch)
             residual = policy._residual(read_feedback(batch, 1, chunk.device), chunk, policy._context_of(batch, []))
-            assert torch.allclose(action - policy.base_action(), residual[:, 0], atol=1e-5)
-            assert (action - policy.base_action()).abs().max() > 0
+            assert torch.allclose(action - base_action, residual[:, 0], atol=1e-5)
+            assert (action - base_action).abs().max() > 0
 
 
 def test_n_action_steps_above_one_on_an_ensembling_base_names_the_flag(ensembling_base):
@@ -514,11 +528,12 @@ def offsets_from_base(policy, pre, frames: list[dict], script: dict[int, Feedbac
     """Each step's action minus the base's own, in normalized units, the feedback changing at the script's steps
     and latched in between."""
     policy.reset()
+    own = own_base(policy)
     out, fb = [], Feedback()
     for t, frame in enumerate(frames):
         fb = script.get(t, fb)
-        action = policy.select_action(pre(with_feedback(frame, fb)))
-        out.append(action - policy.base_action())
+        batch = pre(with_feedback(frame, fb))
+        out.append(policy.select_action(batch) - own.select_action(batch))
     return out
 
 
@@ -561,15 +576,17 @@ def test_good_holds_the_correction_and_clear_restores_the_base_exactly(wide):
     held = offsets_from_base(policy, pre, frames, {1: said("too_left", 1)})
     script = {1: said("too_left", 1), 3: said("good", 2), 7: said("none", 3)}
     policy.reset()
+    own = own_base(policy)
     fb = Feedback()
     for t, frame in enumerate(frames):
         fb = script.get(t, fb)
-        action = policy.select_action(pre(with_feedback(frame, fb)))
+        batch = pre(with_feedback(frame, fb))
+        action, base_action = policy.select_action(batch), own.select_action(batch)
         if 3 <= t < 7:  # `good`: the correction asked so far, unchanged, also on the next chunk (step 5 on)
-            torch.testing.assert_close(action - policy.base_action(), held[t], rtol=0, atol=0)
+            torch.testing.assert_close(action - base_action, held[t], rtol=0, atol=0)
             assert held[t].abs().max() > 1e-4
         if t >= 7:  # cleared: the base's own action, bit for bit
-            assert torch.equal(action, policy.base_action())
+            assert torch.equal(action, base_action)
 
 
 def test_the_correction_is_held_on_every_later_chunk_until_cleared(wide):
@@ -586,6 +603,7 @@ def test_each_sample_of_a_batch_keeps_its_own_requests(wide):
     frames = observations(4)
     one = offsets_from_base(policy, pre, frames, {1: said("too_left", 1), 2: said("too_left", 2)})
     policy.reset()
+    own = own_base(policy)
     fb = [Feedback(), Feedback()]
     for t, frame in enumerate(frames):
         if t == 1:
@@ -594,7 +612,40 @@ def test_each_sample_of_a_batch_keeps_its_own_requests(wide):
             fb = [said("too_left", 2), said("too_left", 1)]
         rows = [with_feedback(frame, f) for f in fb]
         batch = pre({key: torch.stack([torch.as_tensor(r[key]) for r in rows]) for key in rows[0]})
-        action = policy.select_action(batch) - policy.base_action()
+        action = policy.select_action(batch) - own.select_action(batch)
         if t == 3:
             torch.testing.assert_close(action[0], one[3][0], rtol=1e-5, atol=1e-6)  # said twice
             torch.testing.assert_close(action[1], one[3][0] / 2, rtol=1e-4, atol=1e-6)  # said once
+
+
+def actions_after_a_step_off_command(policy, pre, post, off: str | None, word: Feedback) -> list[torch.Tensor]:
+    """Three steps: no feedback, then `word` with the state showing the `off` arm 0.1 rad a joint away from the
+    action sent before (an execution error; None: both arms on it), then the word again, latched."""
+    policy.reset()
+    frames = observations(3)
+    actions = [policy.select_action(pre(with_feedback(frames[0], Feedback())))]
+    state = post(actions[0])[0].clone()
+    if off is not None:
+        state[ARM_JOINTS[off]] += 0.1
+    for frame in ({**frames[1], "observation.state": state}, frames[2]):
+        actions.append(policy.select_action(pre(with_feedback(frame, word))))
+    return actions
+
+
+@pytest.mark.parametrize("off", ["left", "right"])
+def test_a_word_naming_no_arm_corrects_the_arm_that_sits_off_its_last_command(wide, off):
+    policy, pre, post = wide
+    unnamed = actions_after_a_step_off_command(policy, pre, post, off, said("too_left", 1, arm="both"))
+    named = actions_after_a_step_off_command(policy, pre, post, off, said("too_left", 1, arm=off))
+    for a, b in zip(unnamed, named, strict=True):
+        assert torch.equal(a, b)
+    assert not torch.equal(unnamed[1], actions_after_a_step_off_command(policy, pre, post, None, Feedback())[1])
+
+
+def test_a_word_naming_no_arm_stays_with_both_arms_when_neither_is_off_its_command(wide):
+    """(`wide`: a residual that never reaches its clamp, where every arm's would look the same.)"""
+    policy, pre, post = wide
+    both = actions_after_a_step_off_command(policy, pre, post, None, said("too_left", 1, arm="both"))
+    for arm in ("left", "right"):
+        named = actions_after_a_step_off_command(policy, pre, post, None, said("too_left", 1, arm=arm))
+        assert not torch.equal(both[1], named[1])

@@ -7,6 +7,7 @@ import os
 import shutil
 import subprocess
 import sys
+from dataclasses import asdict
 from pathlib import Path
 
 import draccus
@@ -22,7 +23,19 @@ from safetensors.torch import load_file, save_file
 
 from factories import ROW_KEYS, make_tiny_act
 from lerobot_orpa.benchmark.config import METHODS, BenchmarkConfig, TaskCheckpoints
-from lerobot_orpa.benchmark.report import method_label, plot_success_vs_magnitude, success_vs_magnitude_figure
+from lerobot_orpa.benchmark.merge import merge_results
+from lerobot_orpa.benchmark.report import (
+    EMPTY,
+    HEADER,
+    ResultsFolderError,
+    folder_page,
+    format_table,
+    joined_pages,
+    method_label,
+    plot_success_vs_magnitude,
+    success_vs_magnitude_figure,
+)
+from lerobot_orpa.benchmark.report import main as report_main
 from lerobot_orpa.benchmark.run import (
     MethodCheckpointError,
     _append_cell,
@@ -31,6 +44,7 @@ from lerobot_orpa.benchmark.run import (
     env_config,
     evaluate_cell,
     load_method,
+    outcome,
     read_method_config,
     run_benchmark,
 )
@@ -352,7 +366,7 @@ def test_quick_benchmark_writes_every_cell(checkpoints, tmp_path):
     assert proc.returncode == 0, proc.stderr[-4000:]
     out = tmp_path / "out"
     results = json.loads((out / "results.json").read_text())
-    assert set(results) == {"rows", "command", "versions"}
+    assert set(results) == {"rows", "command", "versions", "date"}
     assert "lerobot-orpa-benchmark" in results["command"] and results["versions"]["lerobot"] == "0.6.1"
     rows = results["rows"]
     conditions = ("none", "action_offset", "perception_offset", "object_shift")
@@ -556,3 +570,87 @@ def test_a_torn_last_cell_record_does_not_swallow_the_next_one(tmp_path):
     _append_cell(log, {**first, "fingerprint": "c"})
     assert set(_done_cells(log)) == {"a", "c"}
     assert [json.loads(line)["fingerprint"] for line in log.read_text().splitlines()] == ["a", "c"]
+
+
+def results_folder(folder: Path, task: str, successes: int) -> Path:
+    """A benchmark output folder's results.json, run.json and table.txt, as lerobot-orpa-benchmark writes them."""
+    rows = []
+    for condition, k in (("none", 10), ("action_offset", successes)):
+        row = {"task": task, "method": "ACT", "feedback": "none", "data_type": "none", "operator": "discrete"}
+        rows.append(
+            {
+                **row,
+                "condition": condition,
+                "words_per_episode": 0.5,
+                **outcome([True] * k + [False] * (10 - k), 100_000),
+            }
+        )
+    folder.mkdir()
+    results = {
+        "rows": rows,
+        "command": f"lerobot-orpa-benchmark --config_path=bench.json --output_dir={folder}",
+        "versions": {"lerobot": "0.6.1", "torch": "2.9.9", "mujoco": "3.3.3", "lerobot_policy_act_orpa": "0.1.0"},
+        "date": "2000-01-02T03:04:05+00:00",
+    }
+    (folder / "results.json").write_text(json.dumps(results))
+    (folder / "run.json").write_text(json.dumps({"config": asdict(BenchmarkConfig(n_episodes=10))}))
+    (folder / "table.txt").write_text(format_table(rows) + "\n")
+    return folder
+
+
+def test_the_results_page_holds_the_table_byte_for_byte_the_command_and_the_versions(tmp_path):
+    folder = results_folder(tmp_path / "bench", "AlohaTransferCube-v0", 3)
+    page = folder_page(folder)
+    table = (folder / "table.txt").read_text()
+    assert page.startswith("## AlohaTransferCube-v0\n")
+    assert page.split("```\n")[1] == table  # the fenced block is table.txt, newline included
+    results = json.loads((folder / "results.json").read_text())
+    assert f"```bash\n{results['command']}\n```" in page
+    for name in ("lerobot", "torch", "mujoco", "lerobot_policy_act_orpa"):
+        assert f"{name} {results['versions'][name]}" in page
+    assert "date: 2000-01-02T03:04:05+00:00" in page
+    assert "episodes per cell: 10; seeds 100000-100009" in page
+    assert "--operator.sight_steps=40" in page
+    (folder / "run.json").unlink()
+    with pytest.raises(ResultsFolderError, match=r"bench has no run\.json"):
+        folder_page(folder)
+
+
+def test_pages_join_in_order_under_the_generated_header(tmp_path, capsys):
+    folders = [
+        results_folder(tmp_path / "b", "AlohaTransferCube-v0", 3),
+        results_folder(tmp_path / "a", "AlohaInsertion-v0", 7),
+    ]
+    pages = [folder_page(f) for f in folders]
+    doc = joined_pages(pages)
+    assert doc.startswith(HEADER) and "`make table`" in doc.splitlines()[2]
+    assert doc.index(pages[0]) < doc.index(pages[1]) and doc.endswith(pages[1])
+    report_main([str(f) for f in folders])
+    assert capsys.readouterr().out == doc
+    report_main([])
+    assert capsys.readouterr().out == HEADER + "\n" + EMPTY
+    with pytest.raises(SystemExit, match=r"has no results\.json, run\.json, table\.txt"):
+        report_main([str(tmp_path)])
+
+
+def test_a_run_and_a_merge_of_shards_write_their_results_page_beside_their_table(checkpoints, tmp_path):
+    task = "AlohaTransferCube-v0"
+
+    def shard(i: int) -> Path:
+        return run_benchmark(
+            BenchmarkConfig(
+                tasks=[TaskCheckpoints(task, {"act": checkpoints[task]["act"]})],
+                conditions=["action_offset"],
+                quick=True,
+                batch_size=1,
+                shard=ShardConfig(i, 2),
+                output_dir=str(tmp_path / f"shard{i}"),
+            )
+        )
+
+    merged = merge_results([shard(0), shard(1)], tmp_path / "merged")
+    for out in (tmp_path / "shard0", merged):
+        page = (out / "results.md").read_text()
+        assert page == folder_page(out)
+        assert (out / "table.txt").read_text() in page
+        assert json.loads((out / "results.json").read_text())["date"] in page

@@ -11,6 +11,7 @@ import pytest
 from lerobot_orpa.core import INSERTION, TRANSFER_CUBE, Fault, FaultError, rotation
 from lerobot_orpa.core.feedback import ROTATIONS, TOKEN_ID
 from lerobot_orpa.core.ledger import FeedbackLedger, Request
+from lerobot_orpa.core.robot import ARM_JOINTS, arm_off_command
 from lerobot_orpa.core.tasks import SAMPLING_RANGES, TaskError, object_slice, phase_step, sample_object_pose
 from lerobot_orpa.errors import ConfigError, OrpaError
 
@@ -124,3 +125,29 @@ def test_a_channel_that_numbers_no_utterances_replaces_the_request_instead():
     ledger.hear(TOKEN_ID["too_left"], np.zeros(6), 1, 0)
     ledger.hear(TOKEN_ID["too_far"], np.zeros(6), 1, 0)
     assert ledger.requests == {Request(TOKEN_ID["too_far"], 1, (0.0,) * 6): 1}
+
+
+def test_the_arm_off_its_command_is_the_one_whose_joints_sit_clearly_further_from_it():
+    command = np.linspace(-1.0, 1.0, 14)
+    state = command.copy()
+    state[ARM_JOINTS["right"]] += 0.03  # an execution error on the right arm
+    state[ARM_JOINTS["left"]] += 0.004  # the left arm's own lag
+    assert arm_off_command(state, command) == "right"
+    state[ARM_JOINTS["left"]] += 0.02  # now over two thirds of the right arm's gap: it cannot tell
+    assert arm_off_command(state, command) is None
+    assert arm_off_command(command + 0.001, command) is None  # both follow their commands
+
+
+def test_a_word_naming_no_arm_is_asked_of_the_arm_unnamed_gives_once_per_utterance():
+    ledger, calls = FeedbackLedger(), []
+
+    def unnamed():
+        calls.append(1)
+        return 2
+
+    left, zeros = TOKEN_ID["too_left"], np.zeros(6)
+    assert ledger.hear(left, zeros, 0, 1, unnamed)
+    assert not ledger.hear(left, zeros, 0, 1, unnamed)  # the latched repeat is not resolved again
+    assert ledger.hear(left, zeros, 1, 2, unnamed)  # a named arm is its own
+    assert ledger.requests == {Request(left, 2, (0.0,) * 6): 1, Request(left, 1, (0.0,) * 6): 1}
+    assert len(calls) == 1

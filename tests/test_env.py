@@ -17,6 +17,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import lerobot_policy_act_orpa  # noqa: F401  (registers the env)
+from factories import cancel, fault_of
 from lerobot_orpa.core.feedback import ARM_ID, DIRECTIONS, ROTATIONS, TOKEN_ID, TRANSLATIONS, VOCAB
 from lerobot_orpa.core.tasks import SAMPLING_RANGES
 from lerobot_orpa.envs import AlohaOrpaEnv
@@ -163,11 +164,11 @@ def test_operator_names_the_injected_direction_and_stays_silent_without_failure(
 
 
 def test_the_faults_undo_runs_the_arm_where_the_command_alone_would():
-    """ActionOffset.undo (oracle_correction.py --cancel): from step 30 the faulty arm is commanded the demo's
+    """The fault's exact undo (oracle_correction.py --cancel): from step 30 the faulty arm is commanded the demo's
     action undone through the fault's own solver, and runs the clean run's joints; subtracting the fault's
     last change alone leaves a 0.2 rad turn's gripper 2 cm and 0.1 rad off."""
     actions = scripted_trajectory(TRANSFER, draw_episode(FailureConfig(), TRANSFER, 3).object_pose)
-    assert make("none").fault is None
+    assert fault_of(make("none")) is None
     runs = {}
     for rule in ("undo", "subtract"):
         clean = make("none")
@@ -181,10 +182,10 @@ def test_the_faults_undo_runs_the_arm_where_the_command_alone_would():
             if t < 30:
                 faulty.step(a)
             else:
-                faulty.step(faulty.fault.undo(a) if rule == "undo" else a - faulty.fault.applied)
+                faulty.step(cancel(faulty, a) if rule == "undo" else a - fault_of(faulty).applied)
             if t == 29:
-                assert np.abs(faulty.fault.applied[7:13]).max() > 0.1  # the turn is a large wrist change
-                np.testing.assert_array_equal(faulty.fault.applied[np.r_[0:7, 13]], np.zeros(8))
+                assert np.abs(fault_of(faulty).applied[7:13]).max() > 0.1  # the turn is a large wrist change
+                np.testing.assert_array_equal(fault_of(faulty).applied[np.r_[0:7, 13]], np.zeros(8))
         runs[rule] = pose_error(*faulty._sim.gripper_pose("right"), *clean._sim.gripper_pose("right"))
         if rule == "undo":
             np.testing.assert_allclose(faulty._sim.qpos(), clean._sim.qpos(), atol=2e-3)

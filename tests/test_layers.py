@@ -7,7 +7,7 @@ from pathlib import Path
 import lerobot_orpa
 
 FLOORS = [
-    {"errors", "core", "shard", "parallel"},
+    {"errors", "core", "shard", "parallel", "configs"},
     {"sim", "kinematics", "devices", "language"},
     {"data", "envs", "robots", "teleoperators", "policies"},
     {"session", "benchmark"},

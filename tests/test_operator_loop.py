@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import lerobot_policy_act_orpa  # noqa: F401  (registers the env)
+from factories import cancel
 from lerobot_orpa.core.feedback import DIRECTIONS, ENV_KEYS, FEEDBACK_UTTERANCE, OPPOSITE, Feedback, token_for_error
 from lerobot_orpa.envs import AlohaOrpaEnv
 from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
@@ -106,7 +107,7 @@ def test_the_closed_loop_operator_says_good_once_the_correction_has_taken_the_er
     it judges every EVERY steps until the grasp."""
     env = _env(repeat_every=EVERY)
     grasp, errors, observations, info = _run(
-        env, kinematics, lambda env, a: env.fault.undo(a) if env.operator.n_feedback else a
+        env, kinematics, lambda env, a: cancel(env, a) if env.operator.n_feedback else a
     )
     said = _check_utterances(grasp, errors, observations, info)
     assert said == ((40, WORD), (50, "good"))
@@ -119,7 +120,7 @@ def test_the_closed_loop_operator_names_an_error_that_comes_back(kinematics):
 
     def correct_until_good(env, action):
         said = env.operator.utterances
-        return env.fault.undo(action) if said and said[-1][1] != "good" else action
+        return cancel(env, action) if said and said[-1][1] != "good" else action
 
     env = _env(repeat_every=EVERY)
     grasp, errors, observations, info = _run(env, kinematics, correct_until_good)
@@ -133,7 +134,7 @@ def test_the_closed_loop_operator_names_the_opposite_word_after_an_overshoot(kin
     and the operator says too_right, sized as it sees it."""
     env = _env(mode="continuous", repeat_every=EVERY)
     grasp, errors, observations, info = _run(
-        env, kinematics, lambda env, a: a + 2 * (env.fault.undo(a) - a) if env.operator.n_feedback else a
+        env, kinematics, lambda env, a: a + 2 * (cancel(env, a) - a) if env.operator.n_feedback else a
     )
     said = _check_utterances(grasp, errors, observations, info)
     assert said[1:] == tuple((s, "too_right") for s in range(50, grasp + 1, EVERY))

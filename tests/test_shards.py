@@ -199,10 +199,17 @@ def test_benchmark_shards_merge_into_the_unsharded_results(tmp_path):
     }
     assert cells[merged] == cells[whole]
     assert (merged / "table.txt").read_text() == (whole / "table.txt").read_text()
+    # x264 under lerobot-eval's writer threads need not give the same bytes for the same frames twice, so a
+    # merged video is checked against the shard file it came from, and the names against the unsharded run's.
     videos = {
-        d: {str(p.relative_to(d)): p.read_bytes() for p in (d / "videos").rglob("*.mp4")} for d in (whole, merged)
+        d: {str(p.relative_to(d)): p.read_bytes() for p in (d / "videos").rglob("*.mp4")}
+        for d in (*shards, whole, merged)
     }
-    assert len(videos[whole]) == 4 * 3 and videos[merged] == videos[whole]
+    assert len(videos[whole]) == 4 * 3 and videos[merged].keys() == videos[whole].keys()
+    for name, data in videos[merged].items():
+        index = int(name.rsplit("_", 1)[1].removesuffix(".mp4"))
+        shard, own = (shards[0], index) if index < 2 else (shards[1], index - 2)
+        assert data == videos[shard][name.replace(f"_{index}.mp4", f"_{own}.mp4")], name
     run = {d: json.loads((d / "run.json").read_text()) for d in (whole, merged)}
     assert run[merged]["by_magnitude"] == run[whole]["by_magnitude"]
     assert {**run[merged]["config"], "output_dir": None} == {**run[whole]["config"], "output_dir": None}

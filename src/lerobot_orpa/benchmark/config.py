@@ -49,7 +49,7 @@ METHODS: dict[str, Method] = {
     "orpa_discrete": Method("ACT+ORPA", "discrete", "translation", ("act_orpa",)),
     "orpa_continuous": Method("ACT+ORPA", "continuous", "translation", ("act_orpa",)),
     "orpa_rot_discrete": Method("ACT+ORPA", "discrete", "translation+rotation", ("act_orpa",)),
-    # Not in the paper's table: a turn's size, said (docs/results.md).
+    # Not in the paper's table: a turn's size, said (docs/design.md, "The T+R row's recipe").
     "orpa_rot_continuous": Method("ACT+ORPA", "continuous", "translation+rotation", ("act_orpa",)),
     # The discrete ORPA hearing the language operator: its phrases, read by lerobot_orpa.language (docs/language.md).
     "orpa_spoken": Method("ACT+ORPA", "discrete", "translation", ("act_orpa",), operator="language"),

@@ -2,8 +2,8 @@
 
 Each shard evaluated its slice of every cell's episodes; here each cell gets its episodes back in seed order,
 its row recounted from them, and its seconds summed over the shards (machine time, not wall time). The
-folder is then what the unsharded run writes: results.json, episodes.json, cells.jsonl (keyed by the
-unsharded cell's fingerprint), run.json, table.txt, the plot and the videos.
+folder is then what the unsharded run writes: results.json, results.md, episodes.json, cells.jsonl (keyed by
+the unsharded cell's fingerprint), run.json, table.txt, the plot and the videos.
 """
 
 from __future__ import annotations
@@ -13,8 +13,16 @@ import re
 import shutil
 from pathlib import Path
 
-from lerobot_orpa.benchmark.report import format_table, plot_success_vs_magnitude
-from lerobot_orpa.benchmark.run import _append_cell, _write_json, cell_counts, command_line, size_ranges
+from lerobot_orpa.benchmark.report import format_table, plot_success_vs_magnitude, results_page
+from lerobot_orpa.benchmark.run import (
+    _append_cell,
+    _write_json,
+    _write_text,
+    cell_counts,
+    command_line,
+    now,
+    size_ranges,
+)
 from lerobot_orpa.data.merge import check_order, check_output, config_diff
 from lerobot_orpa.data.staging import staged_root
 from lerobot_orpa.shard import ShardFolderError
@@ -133,22 +141,23 @@ def merge_results(folders: list[str | Path], out: str | Path, overwrite: bool = 
         )
         for folder, shard in zip(folders, shards, strict=True):
             _copy_videos(folder, shard["results.json"]["shard"]["episodes"][0], staging)
-        _write_json(
-            staging / "results.json",
-            {
-                "rows": rows,
-                "command": command_line(),
-                "versions": shards[0]["results.json"]["versions"],
-                "shards": [
-                    {
-                        "output_dir": str(f),
-                        "command": s["results.json"]["command"],
-                        "versions": s["results.json"]["versions"],
-                    }
-                    for f, s in zip(folders, shards, strict=True)
-                ],
-            },
-        )
+        results = {
+            "rows": rows,
+            "command": command_line(),
+            "versions": shards[0]["results.json"]["versions"],
+            "date": now(),
+            "shards": [
+                {
+                    "output_dir": str(f),
+                    "command": s["results.json"]["command"],
+                    "versions": s["results.json"]["versions"],
+                    "date": s["results.json"].get("date"),
+                }
+                for f, s in zip(folders, shards, strict=True)
+            ],
+        }
+        _write_text(staging / "results.md", results_page(results, config, table + "\n"))
+        _write_json(staging / "results.json", results)
     print(table)
     print(f"merged {len(folders)} shards into {out / 'results.json'}")
     return out

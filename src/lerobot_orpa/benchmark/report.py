@@ -1,14 +1,21 @@
-"""Table II as text (rows = methods, columns = task x condition) and the success-vs-magnitude plot."""
+"""Table II as text (rows = methods, columns = task x condition), the success-vs-magnitude plot, and the results
+page: a benchmark folder as markdown, and the pages of several folders as one document (docs/results.md).
+
+    python -m lerobot_orpa.benchmark.report <benchmark folder>... > docs/results.md
+"""
 
 from __future__ import annotations
 
+import argparse
 import itertools
+import json
 from pathlib import Path
 
 from matplotlib.figure import Figure
 
 from lerobot_orpa.benchmark.stats import binned_rates, magnitude_bins
 from lerobot_orpa.core.tasks import INSERTION, TRANSFER_CUBE
+from lerobot_orpa.errors import OrpaError, run_cli
 
 TASK_SHORT = {TRANSFER_CUBE: "Transfer", INSERTION: "Insertion"}
 
@@ -111,3 +118,84 @@ def plot_success_vs_magnitude(
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100, bbox_inches="tight")
     return binned
+
+
+# What a folder's page is rendered from; the benchmark writes results.json last, so a folder with it is finished.
+PAGE_FILES = ("results.json", "run.json", "table.txt")
+HEADER = (
+    "# Benchmark results\n\n"
+    "Written by `python -m lerobot_orpa.benchmark.report <benchmark folder>...` (`make table` runs it on its two) "
+    "from each folder's results.json, run.json and table.txt; regenerate it, never edit it.\n"
+)
+EMPTY = "No benchmark folder was given: this page holds no results yet.\n"
+
+
+class ResultsFolderError(OrpaError, FileNotFoundError):
+    """A folder given to the results page that is not a finished lerobot-orpa-benchmark output folder."""
+
+
+def _span(pairs) -> str:
+    return ", ".join(f"{lo}-{hi}" for lo, hi in dict.fromkeys(tuple(p) for p in pairs))
+
+
+def results_page(results: dict, config: dict, table: str) -> str:
+    """One benchmark run as markdown: the task, table.txt's text byte for byte, the episodes and seeds, the fault
+    sizes and the operator, the command, the library versions and the date. results: results.json; config:
+    run.json's `config`; table: table.txt's text (format_table's output and its newline)."""
+    rows = results["rows"]
+    operator = " ".join(f"--operator.{k}={v}" for k, v in config["operator"].items())
+    versions = ", ".join(f"{name} {v}" for name, v in results["versions"].items())
+    return "\n".join(
+        [
+            f"## {', '.join(dict.fromkeys(r['task'] for r in rows))}",
+            "",
+            "```",
+            table + "```",
+            "",
+            f"- episodes per cell: {', '.join(str(n) for n in sorted({r['n_episodes'] for r in rows}))}; "
+            f"seeds {_span(r['seeds'] for r in rows)}; {config['episode_length']} steps an episode; "
+            f"tier {config['tier']}",
+            f"- fault sizes: {config['magnitude_min']}-{config['magnitude_max']} m, turns "
+            f"{config['rotation_magnitude_min']}-{config['rotation_magnitude_max']} rad",
+            f"- operator (its mode is each row's): `{operator}`",
+            f"- versions: {versions}",
+            f"- date: {results.get('date', 'not recorded')}",
+            "- command:",
+            "",
+            "```bash",
+            results["command"],
+            "```",
+            "",
+        ]
+    )
+
+
+def folder_page(folder: str | Path) -> str:
+    """results_page of a finished benchmark output folder (or a merge of shards), from its files."""
+    folder = Path(folder)
+    missing = [name for name in PAGE_FILES if not (folder / name).is_file()]
+    if missing:
+        raise ResultsFolderError(
+            f"{folder} has no {', '.join(missing)}; give the --output_dir of a finished lerobot-orpa-benchmark run "
+            "(or of lerobot-orpa-merge)"
+        )
+    results = json.loads((folder / "results.json").read_text())
+    config = json.loads((folder / "run.json").read_text())["config"]
+    return results_page(results, config, (folder / "table.txt").read_text())
+
+
+def joined_pages(pages: list[str]) -> str:
+    """The results document: HEADER, then the pages in the order given (EMPTY where there are none)."""
+    return "\n".join([HEADER, *(pages or [EMPTY])])
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Print joined_pages of the folders' pages (docs/results.md is this output)."""
+    parser = argparse.ArgumentParser(prog="python -m lerobot_orpa.benchmark.report", description=main.__doc__)
+    parser.add_argument("folders", nargs="*", help="benchmark output folders, one page each, in this order")
+    args = parser.parse_args(argv)
+    run_cli(parser.prog, lambda: print(joined_pages([folder_page(f) for f in args.folders]), end=""))
+
+
+if __name__ == "__main__":
+    main()

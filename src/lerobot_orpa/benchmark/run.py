@@ -40,7 +40,7 @@ from tqdm import tqdm
 
 import lerobot_policy_act_orpa  # noqa: F401  (registers act_orpa, act_ik, act_olaf and aloha_orpa)
 from lerobot_orpa.benchmark.config import METHODS, TIERS, BenchmarkConfig, Method
-from lerobot_orpa.benchmark.report import format_table, method_label, plot_success_vs_magnitude
+from lerobot_orpa.benchmark.report import format_table, method_label, plot_success_vs_magnitude, results_page
 from lerobot_orpa.benchmark.stats import success_by_size, wilson_interval
 from lerobot_orpa.envs import AlohaOrpaEnv
 from lerobot_orpa.envs.failure import OBJECT_SHIFT_DIRECTIONS, FailureConfig, draw_episode
@@ -99,6 +99,11 @@ def _write_text(path: Path, text: str) -> None:
 
 def _write_json(path: Path, data) -> None:
     _write_text(path, json.dumps(data, indent=2))
+
+
+def now() -> str:
+    """The local time to the second, with its UTC offset: when a results.json was written."""
+    return datetime.now().astimezone().isoformat(timespec="seconds")
 
 
 def command_line() -> str:
@@ -502,7 +507,8 @@ def _method_cells(
 def _write_results(
     cfg: BenchmarkConfig, out: Path, cells: list[tuple[str, dict]], skipped: list[tuple[str, str, str]], part: range
 ) -> None:
-    """The table (printed too), the plot, episodes.json, run.json, and results.json last (a finished run)."""
+    """The table (printed too), the plot, episodes.json, run.json, results.md (report.results_page), and
+    results.json last (a finished run)."""
     ranges = size_ranges(asdict(cfg))
     # Counted again: a resumed cell's bins are those of this run's --magnitude_bins (not in the fingerprint).
     rows = [{**record["row"], **cell_counts(record["episodes"], ranges, cfg.magnitude_bins)} for _, record in cells]
@@ -523,13 +529,14 @@ def _write_results(
             "by_magnitude": binned,
         },
     )
-    results = {"rows": rows, "command": command_line(), "versions": _versions()}
+    results = {"rows": rows, "command": command_line(), "versions": _versions(), "date": now()}
     if cfg.shard.sharded:  # what a merge needs: where this part lies, and each cell's unsharded fingerprint
         results["shard"] = {
             **asdict(cfg.shard),
             "episodes": [part.start, part.stop],
             "cells": [cell_id for cell_id, _ in cells],
         }
+    _write_text(out / "results.md", results_page(results, asdict(cfg), table + "\n"))
     _write_json(out / "results.json", results)
     print(f"results: {out / 'results.json'}  plot: {out / 'success_vs_magnitude.png'}")
 

@@ -6,11 +6,13 @@ directional word adds one request for that word's correction, on top of what is 
 twice asks for twice the correction and "too left" then "too high" for both. `good` holds what is asked. `none`
 (the clear key) drops every request: the policy is the base again, exactly. The same utterance heard again changes
 nothing. A channel that numbers no utterances (0 throughout: a dataset or client from before the numbers) cannot
-say a word twice, so there a new token, vector or arm replaces what is asked instead.
+say a word twice, so there a new token, vector or arm replaces what is asked instead. A directional word that names
+no arm (arm 0) is asked of the arm `unnamed()` gives when it is heard, once per utterance.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,8 +36,11 @@ class FeedbackLedger:
         self.requests: dict[Request, int] = {}
         self._last: tuple | None = None
 
-    def hear(self, token: int, vector: np.ndarray, arm: int, utterance: int) -> bool:
-        """One step's feedback; True if the requests changed."""
+    def hear(
+        self, token: int, vector: np.ndarray, arm: int, utterance: int, unnamed: Callable[[], int] | None = None
+    ) -> bool:
+        """One step's feedback; True if the requests changed. unnamed: the arm id a word naming none is asked of
+        (0, both, when not given or when it cannot tell)."""
         vector = tuple(float(v) for v in np.asarray(vector, dtype=np.float32).reshape(-1))
         heard = (int(token), vector, int(arm), int(utterance))
         if heard == self._last:
@@ -47,6 +52,8 @@ class FeedbackLedger:
             return changed
         if token == GOOD:
             return False
+        if arm == 0 and unnamed is not None:
+            arm = unnamed()
         request = Request(int(token), int(arm), vector)
         if utterance == 0:
             self.requests = {request: 1}

@@ -182,15 +182,6 @@ class AlohaOrpaGymEnv(gym.Env):
         success = reward == 4
         return self._observation(), float(reward), success, False, self._info(success)
 
-    @property
-    def fault(self) -> ActionOffset | None:
-        """The episode's action_offset fault (None under other conditions), for oracles: no policy sees it."""
-        return self._execute
-
-    def grip_error(self) -> np.ndarray | None:
-        """What the operator sees now: the faulty arm's pose error against the reference (operator.error)."""
-        return self.operator.error(self._t, *self._sim.gripper_pose(self.episode.fault.arm))
-
     def _observation(self) -> dict:
         frame = self.operator.feedback.as_frame()
         obs = {"agent_pos": self._sim.qpos(), **{ENV_KEYS[k]: v for k, v in frame.items()}}

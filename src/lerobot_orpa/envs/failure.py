@@ -140,8 +140,3 @@ class ActionOffset:
     def applied(self) -> np.ndarray:
         """(14,) the joint change added to the last action executed."""
         return self._shift.applied
-
-    def undo(self, action: np.ndarray) -> np.ndarray:
-        """The command whose execution under this fault, at this step, is `action` (StreamShift.undo, on the
-        fault's own solver state). An oracle's cancellation (it reads the fault); no policy can."""
-        return self._shift.undo(action)

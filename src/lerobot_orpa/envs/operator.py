@@ -12,17 +12,18 @@ going in (cube transfer: right arm at step 91, 10 cm above the cube; left arm at
 At 20 the gripper is halfway down to the cube, and a correction has 20 steps before the fingers reach it.
 With `sight_steps` > 0 (default 40, 0.8 s) the moment comes earlier once the error has been
 nameable for that many steps in a row: a person names what they have watched go wrong for a while, not a
-blip, and before ACT's next chunk (step 50) has copied the displaced arm (docs/results.md).
+blip, and before ACT's next chunk (step 50) has copied the displaced arm (docs/design.md, "The simulated
+operator judges 40 steps of error").
 The word is the one whose error the operator saw beyond its tolerance in most of those `sight_steps`
 steps (ties: the larger mean error along it), `good` if none was; with sight_steps 0 it is
 feedback.token_for_error of the error at the moment. Why not the moment's own error: leaving home, the
 base's arm sags up to 2.5 cm below the reference, so at one step a sideways fault can be the smaller error
-though it has been there all along (insertion, docs/results.md). Gaussian noise is added to what
+though it has been there all along (insertion, docs/design.md). Gaussian noise is added to what
 it sees, one draw per judgement. In `continuous` mode the vector is a direction with a magnitude, from the
 mean error over the watched steps (the moment's with sight_steps 0): the word's direction times the error
 along it (`vector="named"`, what a person says: "2.3 cm too left", and the form corrective data is labelled
 in), or the whole error (`vector="full"`, which also holds the base's own deviations from the reference on
-the other axes; docs/results.md).
+the other axes; docs/design.md).
 In `discrete` mode the vector is zeros. In `language` mode it says an English phrase for (word, size along the
 word, arm) instead, drawn by envs.phrases from a stream of its own (spawned from the episode rng, so the noise
 draws are those of the other modes), and what reaches the policy is lerobot_orpa.language.parse_feedback's

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 
 from lerobot_orpa.kinematics.errors import KinematicsError
@@ -32,7 +30,7 @@ class StreamShift:
     solve after the first starts from the last solution and follows one of them through the motion. Solved
     fresh, a 0.16 rad `too_cw` of the right arm flipped between them on consecutive steps and MuJoCo's
     physics blew up (mjWARN_BADQACC); a correction and the fault it undoes, each a StreamShift, crossed
-    over at different steps and missed each other by up to 13 cm (docs/results.md).
+    over at different steps and missed each other by up to 13 cm (docs/env.md).
     After the first solve the change moves toward each new one by at most MAX_RATE_RAD per step, as a
     velocity-limited servo would, so a jump that remains (a solve held at a joint limit) stays a motion.
     """
@@ -64,17 +62,6 @@ class StreamShift:
     def applied(self) -> np.ndarray:
         """The change the last delta() returned (zeros before the first)."""
         return self._delta.copy()
-
-    def undo(self, action, iterations: int = 4) -> np.ndarray:
-        """The command whose shifted execution, at this step, is `action`: fixed-point iterations of
-        command = action - delta(command), each on a copy, so this stream's own state is left as it was.
-        Subtracting the last change alone is not enough: the stream re-solves at the new command, and that
-        left a 0.2 rad turn's gripper 2 cm and 0.1 rad off after 30 steps (tests/test_env.py)."""
-        action = np.asarray(action, dtype=np.float64)
-        command = action - self._delta
-        for _ in range(iterations):
-            command = action - copy.copy(self).delta(command)  # delta() rebinds its arrays: the copy's are its own
-        return command
 
     def delta(self, action, solved=None) -> np.ndarray:
         """(14,) joint change for this action (zeros for the other arm and both grippers).

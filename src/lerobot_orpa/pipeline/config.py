@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from lerobot_orpa import configs
 from lerobot_orpa.core.tasks import INSERTION, TRANSFER_CUBE, check_task
 from lerobot_orpa.envs.failure import CONDITIONS
 from lerobot_orpa.errors import ConfigError
@@ -16,7 +17,6 @@ from lerobot_orpa.errors import ConfigError
 TIERS = ("state", "vision")
 FEEDBACK_MODES = ("discrete", "continuous")  # one ORPA / act_ik stage each
 SHORT_NAME = {TRANSFER_CUBE: "transfer", INSERTION: "insertion"}
-REPO_ROOT = Path(__file__).resolve().parents[3]  # the checkout holding configs/ (editable install)
 
 # lerobot-train flags of the quick preset: an ACT / ORPA small enough to train in seconds on a CPU.
 TINY_ACT = [
@@ -69,10 +69,10 @@ PRESETS: dict[tuple[str, bool], Sizes] = {
 # chunks grasp both objects in half the episodes; 4000 steps with ACT's temporal ensembling do. The ensemble
 # leans on the newer chunks (a negative coefficient): on 50 validation seeds the 4000-step base of 100 demos
 # inserted 16% at ACT's usual 0.01, 72-74% at -0.02 / -0.03 and 2% at -0.1; on 200 demos, 100% at -0.03
-# (docs/results.md). act_orpa and act_ik follow an ensembling base step by step.
+# (docs/design.md, "Insertion's base ensembles its chunks"). act_orpa and act_ik follow an ensembling base step by step.
 # The continuous ORPA learns sizes said 7 mm off: the operator's insertion sizes are 0.58 cm off the fault on
 # average (its base's path lies off the reference's along y), and with the noise it went from 88% to 98%;
-# on cube transfer (0.40 cm) 191 and 189 of 200 without and with, so it stays off there (docs/results.md).
+# on cube transfer (0.40 cm) 191 and 189 of 200 without and with, so it stays off there (docs/design.md).
 # A discrete ORPA reads no size, and the flag changes nothing in it.
 TASK_SIZES: dict[tuple[str, str, bool], dict] = {
     (INSERTION, "state", False): {
@@ -163,7 +163,7 @@ class CorrectiveConfig:
 # lerobot-train flags of the T+R ORPA only. Undoing a turn takes up to 3.14 rad on the wrist joints, so: limits
 # per joint from the data (waist, shoulder, elbow, forearm roll, wrist angle, wrist rotate, gripper; each
 # arm), a residual in radians, and an L1 loss weighted per sample by its perturbation, so that a 2 cm shift
-# counts as much as a turn. Cube transfer: 51% under the T+R fault, 38% with act_orpa's defaults (docs/results.md).
+# counts as much as a turn. Cube transfer: 51% under the T+R fault, 38% with act_orpa's defaults (docs/design.md).
 ROTATION_ORPA = (
     "--policy.residual_clamp=[0.6,0.3,0.3,3.2,2.5,3.2,0.3,0.6,0.3,0.3,3.2,2.5,3.2,0.3]",
     "--policy.residual_units=joint",
@@ -273,10 +273,13 @@ def resolve(cfg: PipelineConfig) -> PipelineConfig:
 
 
 def config_file(path: str | None, default: str) -> str:
-    """A yaml path as given, or found under the checkout when relative and not in the working directory."""
+    """A yaml path as given; a relative `configs/...` one not in the working directory is the packaged config of
+    that name (a checkout's configs/ links to the package's, so the docs' paths work from any folder)."""
     p = Path(path or default)
-    if not p.is_absolute() and not p.exists() and (REPO_ROOT / p).exists():
-        p = REPO_ROOT / p
+    if not p.is_absolute() and not p.exists() and p.parts[:1] == ("configs",):
+        packaged = configs.root().joinpath(*p.parts[1:])
+        if packaged.is_file():
+            p = packaged
     if not p.exists():
         raise ConfigError(
             f"config file {p} not found; pass an existing yaml (--act.config_path / --orpa.config_path / "

@@ -15,11 +15,12 @@ from pathlib import Path
 import torch
 from lerobot.utils.constants import OBS_IMAGES, OBS_STATE
 
+from lerobot_orpa import configs
 from lerobot_orpa.benchmark.config import BenchmarkConfig as TableConfig
 from lerobot_orpa.core.feedback import ROTATIONS, TRANSLATIONS
 from lerobot_orpa.envs.failure import OBJECT_SHIFT_DIRECTIONS
 from lerobot_orpa.pipeline.checks import checkpoint_problem, dataset_problem, results_problem
-from lerobot_orpa.pipeline.config import ERROR_KINDS, REPO_ROOT, PipelineConfig, config_file
+from lerobot_orpa.pipeline.config import ERROR_KINDS, PipelineConfig, config_file
 
 PRETRAINED = Path("checkpoints") / "last" / "pretrained_model"
 
@@ -373,12 +374,12 @@ def _benchmark_stage(cfg: PipelineConfig) -> Stage:
 
 
 def _perturb_config(cfg: PipelineConfig) -> str:
-    """--corrective.config_path, else the task's perturb flags if the project has them, else the reference ones
+    """--corrective.config_path, else the task's perturb flags if the package ships them, else the reference ones
     (cube transfer, state tier)."""
     if cfg.corrective.config_path:
         return config_file(cfg.corrective.config_path, "")
-    own = REPO_ROOT / f"configs/perturb/{cfg.short}_{cfg.tier}.yaml"
-    return str(own if own.exists() else REPO_ROOT / "configs/perturb/transfer_state.yaml")
+    own = f"perturb/{cfg.short}_{cfg.tier}.yaml"
+    return str(configs.path(own if own in configs.names() else "perturb/transfer_state.yaml"))
 
 
 def _vision_inputs(height: int, width: int) -> list[str]:

@@ -110,7 +110,10 @@ class EndEffectorCorrectionPolicy(FrozenACTPolicy):
     def correct(self, actions: Tensor, batch: dict[str, Tensor]) -> Tensor:
         """(B, A) normalized actions + what the operators asked for so far -> corrected; the same tensor if
         nothing applies."""
-        if self._ledgers.hear(read_feedback(batch, actions.shape[0], actions.device)) or self._offsets is None:
+        if (
+            self._ledgers.hear(read_feedback(batch, actions.shape[0], actions.device), self._unnamed_arm)
+            or self._offsets is None
+        ):
             self._offsets = [self._arm_offsets(i) for i in range(actions.shape[0])]  # once per utterance
         offsets = self._offsets
         if not any(offsets):

@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import abc
 import json
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -19,11 +20,12 @@ from lerobot.policies.act.configuration_act import ACTConfig
 from lerobot.policies.act.modeling_act import ACTPolicy
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.processor import NormalizerProcessorStep, PolicyProcessorPipeline
-from lerobot.utils.constants import ACTION, POLICY_PREPROCESSOR_DEFAULT_NAME
+from lerobot.utils.constants import ACTION, OBS_STATE, POLICY_PREPROCESSOR_DEFAULT_NAME
 from safetensors import SafetensorError, safe_open
 from torch import Tensor, nn
 
 from lerobot_orpa.core.feedback import (
+    ARM_ID,
     ARMS,
     FEEDBACK_ARM,
     FEEDBACK_TOKEN,
@@ -36,6 +38,7 @@ from lerobot_orpa.core.feedback import (
     FeedbackError,
 )
 from lerobot_orpa.core.ledger import FeedbackLedger, Request
+from lerobot_orpa.core.robot import arm_off_command
 from lerobot_orpa.errors import ConfigError, OrpaError
 
 
@@ -175,11 +178,19 @@ def action_affine(config: ACTConfig, stats: dict[str, dict[str, Tensor]] | None)
     """(offset, scale) with joint action = offset + scale * normalized action, for the base's mapping; scale is
     then the joint units per normalized unit, so limits can be stated in radians. Without stats (a checkpoint
     whose tensors hold them) the identity, for the checkpoint to replace."""
-    dim = config.action_feature.shape[0]
+    return _affine(config, stats, ACTION, FeatureType.ACTION, config.action_feature.shape[0])
+
+
+def state_affine(config: ACTConfig, stats: dict[str, dict[str, Tensor]]) -> tuple[Tensor, Tensor]:
+    """(offset, scale) with joints = offset + scale * normalized observation.state, for the base's mapping."""
+    return _affine(config, stats, OBS_STATE, FeatureType.STATE, config.robot_state_feature.shape[0])
+
+
+def _affine(config: ACTConfig, stats, key: str, kind: FeatureType, dim: int) -> tuple[Tensor, Tensor]:
     if stats is None:
         return torch.zeros(dim), torch.ones(dim)
-    mode = config.normalization_mapping.get(FeatureType.ACTION.value, NormalizationMode.IDENTITY)
-    s = {k: torch.as_tensor(v).float() for k, v in stats.get(ACTION, {}).items()}
+    mode = config.normalization_mapping.get(kind.value, NormalizationMode.IDENTITY)
+    s = {k: torch.as_tensor(v).float() for k, v in stats.get(key, {}).items()}
     if mode is NormalizationMode.MEAN_STD:
         return s["mean"], s["std"]
     if mode is NormalizationMode.MIN_MAX:
@@ -246,17 +257,26 @@ class Ledgers:
 
     def __init__(self):
         self.ledgers: list[FeedbackLedger] = []
+        self._unnamed: Callable[[int], int] | None = None
+        self._asks: list[Callable[[], int] | None] = []  # unnamed bound to each sample, made once per batch size
 
-    def hear(self, feedback: FeedbackBatch) -> bool:
+    def hear(self, feedback: FeedbackBatch, unnamed: Callable[[int], int] | None = None) -> bool:
         """This step's feedback, sample by sample; True if any sample's requests changed. A batch of another size
-        than the last is a new set of channels (True too: what was derived from the old ones is stale)."""
+        than the last is a new set of channels (True too: what was derived from the old ones is stale).
+        unnamed(i): the arm id sample i's word is asked of when it names none (FeedbackLedger.hear)."""
         n = feedback.token.shape[0]
         fresh = len(self.ledgers) != n
         if fresh:
             self.ledgers = [FeedbackLedger() for _ in range(n)]
+        if fresh or unnamed != self._unnamed:
+            self._unnamed = unnamed
+            self._asks = [None if unnamed is None else partial(unnamed, i) for i in range(n)]
         token, arm, vector = (x.cpu().numpy() for x in (feedback.token, feedback.arm, feedback.vector))
         utterance = np.zeros(n, np.int64) if feedback.utterance is None else feedback.utterance.cpu().numpy()
-        changed = [ledger.hear(token[i], vector[i], arm[i], utterance[i]) for i, ledger in enumerate(self.ledgers)]
+        changed = [
+            ledger.hear(token[i], vector[i], arm[i], utterance[i], self._asks[i])
+            for i, ledger in enumerate(self.ledgers)
+        ]
         return fresh or any(changed)
 
     def requests(self) -> list[tuple[int, Request, int]]:
@@ -351,6 +371,9 @@ class FrozenACTPolicy(PreTrainedPolicy):
             self.base_stats = read_base_stats(config.base_policy_path)
         self._check_features()
         self.register_buffer("action_scale", action_affine(self.base.config, self.base_stats)[1])
+        # Joint units of the last action sent and of the state, to tell which arm a word naming none is about.
+        self._joints = None if self.base_stats is None else self._joint_units(self.base_stats)
+        self._state = self._sent = None
 
     @classmethod
     def from_pretrained(cls, pretrained_name_or_path, **kwargs):
@@ -358,7 +381,31 @@ class FrozenACTPolicy(PreTrainedPolicy):
         one is named."""
         check_checkpoint(pretrained_name_or_path, CHECKPOINT_FIX)
         kwargs.setdefault("strict", True)
-        return super().from_pretrained(pretrained_name_or_path, weights_from_checkpoint=True, **kwargs)
+        policy = super().from_pretrained(pretrained_name_or_path, weights_from_checkpoint=True, **kwargs)
+        policy._joints = policy._joint_units(read_base_stats(pretrained_name_or_path))  # its preprocessor's stats
+        return policy
+
+    def _joint_units(self, stats) -> tuple[np.ndarray, ...] | None:
+        """(action offset, action scale, state offset, state scale): joints = offset + scale * normalized; None
+        for a base with no joint state or without their stats (its unnamed words then stay with both arms)."""
+        if self.base.config.robot_state_feature is None or not {ACTION, OBS_STATE} <= set(stats):
+            return None
+        return tuple(
+            x.double().numpy()
+            for x in (*action_affine(self.base.config, stats), *state_affine(self.base.config, stats))
+        )
+
+    def _unnamed_arm(self, i: int) -> int:
+        """Sample i's word that names no arm is about the arm whose joints sit off the action sent the step before
+        (core.robot.arm_off_command): an execution error shows there. 0 (both) when it cannot tell, or before the
+        first action."""
+        if self._joints is None or self._state is None or self._sent is None or self._sent.shape[0] <= i:
+            return 0
+        a0, a1, s0, s1 = self._joints
+        state = s0 + s1 * self._state[i].double().cpu().numpy()
+        sent = a0 + a1 * self._sent[i].double().cpu().numpy()
+        arm = arm_off_command(state, sent)
+        return 0 if arm is None else ARM_ID[arm]
 
     def _check_features(self) -> None:
         """The dataset (or env) must be the robot the base was trained on."""
@@ -385,6 +432,7 @@ class FrozenACTPolicy(PreTrainedPolicy):
 
     def reset(self):
         self.base.reset()
+        self._state = self._sent = None
 
     def _ensure_eval(self) -> None:
         """lerobot's loops may leave the policy in train mode; a full eval() walk per step costs ms."""
@@ -394,7 +442,9 @@ class FrozenACTPolicy(PreTrainedPolicy):
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor]) -> Tensor:
         self._ensure_eval()
-        return self._select_action(batch)
+        self._state = batch.get(OBS_STATE)
+        self._sent = self._select_action(batch)
+        return self._sent
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor]) -> Tensor:

@@ -139,7 +139,7 @@ def summarize(engine: FeedbackInference, wall_s: float) -> None:
         ms = sorted(x["ms"] for x in engine.latencies)
         missed = max(x["missed_steps"] for x in engine.latencies)
         logger.info(
-            "operator feedback latency over %d changes: max %d control steps missed, median %.1f ms, max %.1f ms",
+            "operator feedback latency over %d utterances: max %d control steps missed, median %.1f ms, max %.1f ms",
             len(ms),
             missed,
             ms[len(ms) // 2],

@@ -41,7 +41,8 @@ class ActOrpaConfig(FrozenACTConfig):
     feedback_size_noise: (m, rad) standard deviation of Gaussian noise added in training to each given
         component of the vector (translation, rotation), so that the updater learns what a size said with
         that error means rather than trusting it exactly. On insertion the simulated operator's size is
-        0.58 cm off the fault on average, more than a word's middle size (docs/results.md).
+        0.58 cm off the fault on average, more than a word's middle size (docs/design.md, "Continuous ORPA
+        on insertion learns sizes said with an error").
     loss: `mse`, the paper's, or `l1`, ACT's own: with turns in the data (targets of 1-3 rad against a
         translation's 0.1) a squared loss lets the turns outweigh the translations by their square.
     loss_weighting: `none`, or `relative`: each sample's loss divided by its zero residual's, so every sample

@@ -200,7 +200,7 @@ class ActOrpaPolicy(FrozenACTPolicy):
 
     def _predict_action_chunk(self, batch: dict[str, Tensor]) -> Tensor:
         chunk, pooled = self._base_chunk(batch)
-        self._ledgers.hear(read_feedback(batch, chunk.shape[0], chunk.device))
+        self._ledgers.hear(read_feedback(batch, chunk.shape[0], chunk.device), self._unnamed_arm)
         return self._finite(self._corrected(chunk, self._context_of(batch, pooled)), batch)
 
     def _select_action(self, batch: dict[str, Tensor]) -> Tensor:
@@ -214,7 +214,7 @@ class ActOrpaPolicy(FrozenACTPolicy):
             self._context = self._context_of(batch, pooled)
             self._final = None
             self._step = 0
-        changed = self._ledgers.hear(read_feedback(batch, self._chunk.shape[0], self._chunk.device))
+        changed = self._ledgers.hear(read_feedback(batch, self._chunk.shape[0], self._chunk.device), self._unnamed_arm)
         if changed or self._final is None:
             final = self._corrected(self._chunk, self._context)[:, : self.config.n_action_steps]
             self._final = self._finite(final, batch)  # once per chunk or utterance, not once per step
@@ -229,16 +229,12 @@ class ActOrpaPolicy(FrozenACTPolicy):
         chunk, pooled = self._base_chunk(batch)
         action = self.base.temporal_ensembler.update(chunk)
         self._chunk, self._step = action[:, None], 1
-        self._ledgers.hear(read_feedback(batch, chunk.shape[0], chunk.device))
+        self._ledgers.hear(read_feedback(batch, chunk.shape[0], chunk.device), self._unnamed_arm)
         requested = self._requested(chunk, self._context_of(batch, pooled))
         if requested is not None:
             residual, asked = requested
             action = torch.where(asked[:, None], action + residual[:, 0], action)
         return self._finite(action, batch)
-
-    def base_action(self) -> Tensor:
-        """The frozen base's own (normalized) action for the step select_action last returned, before the residual."""
-        return self._chunk[:, self._step - 1]
 
     def _said_with_noise(self, feedback: FeedbackBatch) -> FeedbackBatch:
         """In train mode only: policy.feedback_size_noise on each given component of the vector (a discrete

@@ -1,6 +1,6 @@
 """How far act_ik's `fixed` joint offset drifts from the end-effector offset it was solved for.
 
-    .venv/bin/python examples/fixed_offset_drift.py [--seeds 0 1] [--size 0.025] [--at 25]
+    .venv/bin/python tools/fixed_offset_drift.py [--seeds 0 1] [--size 0.025] [--at 25]
 
 The paper's IK baseline turns a word into one joint change, solved at the action the word arrives at, and
 adds it to every later action. Along the scripted cube-transfer demo of each seed, this prints what that

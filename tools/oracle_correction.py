@@ -1,6 +1,6 @@
 """The most a correction that only undoes the fault can reach: an oracle that knows the fault exactly.
 
-    MUJOCO_GL=egl .venv/bin/python examples/oracle_correction.py --policy <ACT checkpoint> [--task <gym-aloha id>] \
+    MUJOCO_GL=egl .venv/bin/python tools/oracle_correction.py --policy <ACT checkpoint> [--task <gym-aloha id>] \
         [--episodes 50] [--earlier 0] [--scale 1.0] [--n_action_steps 50] [--sight_steps 25] [--takeover] \
         [--rotations] [--word_size | --said_size | --cancel]
 
@@ -19,9 +19,9 @@ word's size range instead of the true size: all that a discrete word, which carr
 `--said_size` corrects by what a continuous operator says (its `named` vector), from the step after it speaks:
 all that continuous feedback tells a correction.
 `--cancel` commands, instead, the action whose execution under the fault is the policy's own
-(envs.ActionOffset.undo, through the fault's own solver state): the arm runs what the policy commands. For a
+(_oracle.cancel, through the fault's own solver state): the arm runs what the policy commands. For a
 turn, the opposite turn's fresh solve can land on another wrist branch than the one the fault's solves have
-followed since the first step (docs/results.md). No feedback carries what --cancel reads.
+followed since the first step (docs/env.md). No feedback carries what --cancel reads.
 Seeds 100000 upward, the benchmark's; one line per episode (arm, word, size, success), then the counts per arm.
 """
 
@@ -29,9 +29,11 @@ from __future__ import annotations
 
 import argparse
 from collections import Counter
+from functools import partial
 
 import numpy as np
 
+from _oracle import cancel
 from _policy import action, add_fault_args, fault_env, load
 from lerobot_orpa.core.feedback import ROTATIONS
 from lerobot_orpa.envs.failure import ActionOffset
@@ -81,31 +83,31 @@ def main() -> None:
     for seed in range(args.seed, args.seed + args.episodes):
         obs, _ = env.reset(seed=seed)
         policy.reset()
-        ep = env.episode
+        ep, fault = env.episode, env.episode.fault
         offset = ep.offset
         if args.word_size:
-            offset = offset / ep.magnitude * middle[ep.direction in ROTATIONS]
+            offset = offset / fault.size * middle[fault.word in ROTATIONS]
         if args.cancel:
-            correct = env.fault.undo
+            correct = partial(cancel, env)
         else:
-            correct = None if args.said_size else ActionOffset(kinematics, ep.arm, -args.scale * offset)
+            correct = None if args.said_size else ActionOffset(kinematics, fault.arm, -args.scale * offset)
         demo = scripted_trajectory(env.task, ep.object_pose) if args.takeover else None
-        arm = slice(0, 7) if ep.arm == "left" else slice(7, 14)  # its joints and gripper
+        arm = slice(0, 7) if fault.arm == "left" else slice(7, 14)  # its joints and gripper
         success = False
         for t in range(400):
             a = action(policy, pre, post, env, obs)
             if correct is None and env.operator.n_feedback:
                 said = env.operator.feedback.vector.astype(np.float64)
-                correct = ActionOffset(kinematics, ep.arm, -args.scale * said)
+                correct = ActionOffset(kinematics, fault.arm, -args.scale * said)
             start = env.operator.judge_step - args.earlier  # the operator may move its moment up (sight_steps)
             if demo is not None and t >= start:
                 a[arm] = demo[t, arm]
             obs, _, success, _, _ = env.step(correct(a) if correct is not None and t >= start else a)
             if success:
                 break
-        counts[ep.arm, success] += 1
-        size = f"{ep.magnitude:.3f} rad" if ep.direction in ROTATIONS else f"{ep.magnitude * 100:.1f} cm"
-        print(seed, ep.arm, ep.direction, size, "success" if success else "failure")
+        counts[fault.arm, success] += 1
+        size = f"{fault.size:.3f} rad" if fault.word in ROTATIONS else f"{fault.size * 100:.1f} cm"
+        print(seed, fault.arm, fault.word, size, "success" if success else "failure")
     total = sum(n for (_, s), n in counts.items() if s)
     print(
         f"earlier={args.earlier} scale={args.scale} word_size={args.word_size} said_size={args.said_size} "

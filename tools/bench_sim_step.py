@@ -1,6 +1,6 @@
 """Step cost: stock gym-aloha (3 cameras rendered per step) vs AlohaSim fast top 480x640 vs AlohaSim no cameras.
 
-MUJOCO_GL=egl python examples/bench_sim_step.py --steps 50
+MUJOCO_GL=egl python tools/bench_sim_step.py --steps 50
 """
 
 import argparse

@@ -4,7 +4,7 @@ Each `--src` (a folder holding the lerobot_orpa package, e.g. an older checkout'
 own process, one after the other, so two versions can be compared side by side on one noisy machine;
 without `--src` the installed package is measured.
 
-    MUJOCO_GL=egl HF_HUB_OFFLINE=1 python examples/bench_perturb.py --source_root=<demos> \
+    MUJOCO_GL=egl HF_HUB_OFFLINE=1 python tools/bench_perturb.py --source_root=<demos> \
         --out=/tmp/bench_perturb --mode=resim --num_workers=2 --src=/tmp/old/src --src=src
 
 The flags come from configs/perturb/transfer_state.yaml (state tier, --images=false). For each version:

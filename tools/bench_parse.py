@@ -1,7 +1,7 @@
 """parse_feedback latency: p50 / p99 over the development phrases of tests/test_language.py and the simulated
 operator's phrases (envs.phrases), each parsed `--repeats` times (pure Python, one core).
 
-    .venv/bin/python examples/bench_parse.py [--repeats 20] [--operator 2000]
+    .venv/bin/python tools/bench_parse.py [--repeats 20] [--operator 2000]
 
 Prints the per-call percentiles over all calls, the percentiles over phrases of each phrase's median (what one
 phrase costs, with the machine's noise taken out), the slowest phrase, and the one-off import cost (the

@@ -1,6 +1,6 @@
 """How far the continuous operator's vector is from the true fault, `named` against `full`, under action_offset.
 
-    MUJOCO_GL=egl .venv/bin/python examples/operator_vector.py --policy <ACT checkpoint> [--episodes 50]
+    MUJOCO_GL=egl .venv/bin/python tools/operator_vector.py --policy <ACT checkpoint> [--episodes 50]
         [--task AlohaInsertion-v0] [--rotations]
 
 Runs the policy (before any feedback every method acts as its base) on the benchmark's action_offset faults
@@ -33,14 +33,14 @@ def main() -> None:
         if said.token not in DIRECTIONS:
             print(f"seed {seed}: said {said.token}")
             continue
-        true = DIRECTIONS[ep.direction] * ep.magnitude
+        true = DIRECTIONS[ep.fault.word] * ep.fault.size
         full = said.vector.astype(np.float64)  # `named` is what the operator makes of it (SimulatedOperator._utterance)
         named = Feedback.directional(said.token, float(full @ DIRECTIONS[said.token])).vector.astype(np.float64)
-        kind, part, unit = ("turn", slice(3, 6), 1.0) if ep.direction in ROTATIONS else ("shift", slice(0, 3), 100.0)
+        kind, part, unit = ("turn", slice(3, 6), 1.0) if ep.fault.word in ROTATIONS else ("shift", slice(0, 3), 100.0)
         for name, v in (("full", full), ("named", named)):
             distances[(kind, name)].append(np.linalg.norm(v[part] - true[part]) * unit)
         print(
-            f"seed {seed}: {ep.arm} {ep.direction} {ep.magnitude * unit:.3f}, said {said.token} at step "
+            f"seed {seed}: {ep.fault.arm} {ep.fault.word} {ep.fault.size * unit:.3f}, said {said.token} at step "
             f"{env.operator.judge_step}: full {np.round(full[part] * unit, 3).tolist()}, named "
             f"{np.round(named[part] * unit, 3).tolist()}"
         )

@@ -1,6 +1,6 @@
 """Where the faulty arm's grip point is, against the reference demo, along aloha_orpa episodes.
 
-    MUJOCO_GL=egl .venv/bin/python examples/trace_grip_error.py --policy <checkpoint> \
+    MUJOCO_GL=egl .venv/bin/python tools/trace_grip_error.py --policy <checkpoint> \
         --condition action_offset --seeds 100006,100009 [--lead_steps 40] [--mode continuous]
 
 One line per seed: the fault (arm, word, size), the step the operator judged, what it said, the episode's
@@ -16,6 +16,7 @@ import argparse
 
 import numpy as np
 
+from _oracle import grip_error
 from _policy import action, load
 from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
 from lerobot_orpa.envs.failure import FailureConfig
@@ -43,19 +44,19 @@ def main() -> None:
     for seed in (int(s) for s in args.seeds.split(",")):
         obs, _ = env.reset(seed=seed)
         policy.reset()
-        ep = env.episode
+        fault = env.episode.fault
         trace, max_reward = {}, 0.0
         for t in range(1, 401):
             obs, reward, done, _, _ = env.step(action(policy, pre, post, env, obs))
             max_reward = max(max_reward, reward)
-            error = env.grip_error()  # None under `none`
+            error = grip_error(env)  # None under `none`
             if t % args.every == 0 and error is not None and t <= args.until:
                 trace[t] = error[:3] * 100
             if done:
                 break
         said = env.operator.feedback
         print(
-            f"seed {seed}: {ep.arm} arm {ep.direction} {ep.magnitude * 100:.1f} cm; judged at step "
+            f"seed {seed}: {fault.arm} arm {fault.word} {fault.size * 100:.1f} cm; judged at step "
             f"{env.operator.judge_step}, said {said.token} {np.round(said.vector[:3] * 100, 1).tolist()} cm; "
             f"max reward {max_reward:.0f}"
         )

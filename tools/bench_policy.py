@@ -1,6 +1,6 @@
 """act_orpa's overhead over plain ACT, measured in one run (ratios are what to read; the machine is noisy).
 
-    MUJOCO_GL=egl .venv/bin/python examples/bench_policy.py [--repeats 200]
+    MUJOCO_GL=egl .venv/bin/python tools/bench_policy.py [--repeats 200]
 
 Prints trainable vs frozen parameter counts; select_action cost at B=1 on CPU for plain ACT, act_orpa with
 no feedback, act_orpa with feedback, and a mid-chunk feedback change; and training samples/s of one

@@ -1,6 +1,6 @@
 """How much of its own training targets act_orpa has learned: its loss over the plain perturbed chunk's.
 
-    .venv/bin/python examples/residual_fit.py --policy <act_orpa checkpoint> [--frames 256] \
+    .venv/bin/python tools/residual_fit.py --policy <act_orpa checkpoint> [--frames 256] \
         [--root <another corrective dataset> --repo_id <its id>]
 
 Runs `forward` (the training loss, dropout off) on random frames of the corrective dataset the checkpoint

@@ -1,6 +1,6 @@
 """How often the simulated operator names the fault's own word: the benchmark's faults, on the base policy.
 
-    MUJOCO_GL=egl .venv/bin/python examples/operator_words.py --policy <ACT checkpoint> [--task <gym-aloha id>] \
+    MUJOCO_GL=egl .venv/bin/python tools/operator_words.py --policy <ACT checkpoint> [--task <gym-aloha id>] \
         [--episodes 200] [--sight_steps 40] [--lead_steps 40] [--rotations]
 
 A wrong word is a correction the wrong way whatever the residual learned, so this bounds every feedback row of
@@ -29,11 +29,11 @@ def main() -> None:
     right, total = Counter(), Counter()
     for seed in range(args.seed, args.seed + args.episodes):
         word, ep = until_spoken(policy, pre, post, env, seed).token, env.episode
-        key = f"{ep.arm}/{ep.direction}"
+        key = f"{ep.fault.arm}/{ep.fault.word}"
         total[key] += 1
-        right[key] += word == ep.direction
-        if word != ep.direction:
-            print(seed, key, f"{ep.magnitude:.3f}", f"moment {env.operator.judge_step}", "said", word)
+        right[key] += word == ep.fault.word
+        if word != ep.fault.word:
+            print(seed, key, f"{ep.fault.size:.3f}", f"moment {env.operator.judge_step}", "said", word)
     per_word = ", ".join(f"{k} {right[k]}/{n}" for k, n in sorted(total.items()))
     print(
         f"sight_steps={args.sight_steps} lead_steps={args.lead_steps}: the fault's word in "

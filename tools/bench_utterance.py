@@ -1,6 +1,6 @@
 """Latency from a spoken correction to the corrected action, per method, in one run (read the ratios).
 
-    MUJOCO_GL=egl .venv/bin/python examples/bench_utterance.py --orpa=<act_orpa checkpoint> \
+    MUJOCO_GL=egl .venv/bin/python tools/bench_utterance.py --orpa=<act_orpa checkpoint> \
         --olaf=<act_olaf checkpoint> [--ik=<act_ik checkpoint>] [--repeats 200]
 
 Each step hears a new phrase, the worst case: lerobot_orpa.language reads it, the feedback joins the observation

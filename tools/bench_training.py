@@ -1,7 +1,7 @@
 """Training speed in lerobot-train, side by side in one run: the base ACT on its demos, then act_orpa on a
 corrective dataset in `dataset` and `policy` modes, the same batch size and loader workers.
 
-    MUJOCO_GL=egl .venv/bin/python examples/bench_training.py --demos <root> --corrective <root> [--steps 300]
+    MUJOCO_GL=egl .venv/bin/python tools/bench_training.py --demos <root> --corrective <root> [--steps 300]
 
 Prints lerobot-train's own samples/s (batch / (updt_s + data_s), the mean of its log lines) for each run, for
 act_orpa in `policy` mode after the corrective dataset's first epoch too (the base runs once per frame, then

@@ -1,7 +1,7 @@
 """Where a base ACT loses the insertion: in the grasp (the object sits elsewhere in the hand) or in the arms'
 placement afterwards (the hands meet elsewhere), against the scripted demo of the same seed.
 
-    MUJOCO_GL=egl .venv/bin/python examples/insertion_alignment.py --policy <ACT checkpoint> [--episodes 30]
+    MUJOCO_GL=egl .venv/bin/python tools/insertion_alignment.py --policy <ACT checkpoint> [--episodes 30]
 
 Each seed (100000 upward, the benchmark's) runs the policy under `none` and the scripted demo for the same
 peg and socket, and compares them at the step the demo starts to insert (270): the peg in the right hand and

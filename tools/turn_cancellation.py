@@ -1,6 +1,6 @@
 """Does a correction by the opposite turn undo a turn fault? No policy needed: scripted cube demos.
 
-    MUJOCO_GL=egl .venv/bin/python examples/turn_cancellation.py [--seeds 100009 100035 100124 100014 100036]
+    MUJOCO_GL=egl .venv/bin/python tools/turn_cancellation.py [--seeds 100009 100035 100124 100014 100036]
 
 For each benchmark seed of the T+R cell (its fault drawn as the benchmark does), every action of the
 episode's scripted demo is shifted by a correction `StreamShift(-offset)` and then by the fault
@@ -35,15 +35,15 @@ def main() -> None:
     failure = failure_config(BenchmarkConfig(), "action_offset", METHODS["orpa_rot_discrete"])
     for seed in args.seeds:
         ep = draw_episode(failure, TASK, seed)
-        fault, correction = StreamShift(kin, ep.arm, ep.offset), StreamShift(kin, ep.arm, -ep.offset)
+        fault, correction = StreamShift(kin, ep.fault.arm, ep.offset), StreamShift(kin, ep.fault.arm, -ep.offset)
         misses = []
         for action in scripted_trajectory(TASK, ep.object_pose):
             corrected = action + correction.delta(action)
-            miss = pose_error(*kin.fk(corrected + fault.delta(corrected), ep.arm), *kin.fk(action, ep.arm))
+            miss = pose_error(*kin.fk(corrected + fault.delta(corrected), ep.fault.arm), *kin.fk(action, ep.fault.arm))
             misses.append((np.linalg.norm(miss[:3]), np.linalg.norm(miss[3:])))
         pos, rot = np.max(misses, axis=0)
         print(
-            f"{seed} {ep.direction} {ep.magnitude:.3f} rad {ep.arm}: correction + fault miss the demo by "
+            f"{seed} {ep.fault.word} {ep.fault.size:.3f} rad {ep.fault.arm}: correction + fault miss the demo by "
             f"up to {pos * 1000:.1f} mm, {rot:.3f} rad"
         )
 
