@@ -1,6 +1,6 @@
 """What the diagnostic examples share: a saved policy with its processors, its action for one env step
-through the same preprocessing lerobot-eval uses (one env, batch of 1), and the benchmark's action_offset
-cell as one env with its flags."""
+through the same preprocessing lerobot-eval uses (one env, batch of 1), and a benchmark failure cell
+(action_offset unless --condition says otherwise) as one env with its flags."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from lerobot.envs.utils import preprocess_observation
 from lerobot.policies.factory import get_policy_class, make_pre_post_processors
 
 import lerobot_policy_act_orpa  # noqa: F401  (registers act_orpa, act_ik, aloha_orpa)
-from lerobot_orpa.benchmark.config import METHODS, BenchmarkConfig
+from lerobot_orpa.benchmark.config import FAILURE_CONDITIONS, METHODS, BenchmarkConfig
 from lerobot_orpa.benchmark.run import failure_config
 from lerobot_orpa.core.tasks import TASKS, TRANSFER_CUBE
 from lerobot_orpa.envs.aloha_orpa import AlohaOrpaGymEnv
@@ -53,8 +53,10 @@ def until_spoken(policy, pre, post, env, seed: int):
 
 
 def add_fault_args(parser, episodes: int) -> None:
-    """--task, --episodes, --seed (the benchmark's 100000 upward), the operator's moment and --rotations."""
+    """--task, --condition, --episodes, --seed (the benchmark's 100000 upward), the operator's moment and
+    --rotations."""
     parser.add_argument("--task", default=TRANSFER_CUBE, choices=TASKS)
+    parser.add_argument("--condition", default="action_offset", choices=FAILURE_CONDITIONS)
     parser.add_argument("--episodes", type=int, default=episodes)
     parser.add_argument("--seed", type=int, default=100_000)
     parser.add_argument("--lead_steps", type=int, default=OperatorConfig.lead_steps)
@@ -63,13 +65,13 @@ def add_fault_args(parser, episodes: int) -> None:
 
 
 def fault_env(args, **operator) -> AlohaOrpaGymEnv:
-    """The benchmark's action_offset draws (its T+R cell's with --rotations) on --task; a discrete operator
+    """The benchmark's draws of --condition (its T+R cell's with --rotations) on --task; a discrete operator
     unless `operator` (OperatorConfig fields) says otherwise."""
     method = METHODS["orpa_rot_discrete" if args.rotations else "orpa_discrete"]
     operator = OperatorConfig(lead_steps=args.lead_steps, sight_steps=args.sight_steps, **operator)
     return AlohaOrpaGymEnv(
         task=args.task,
-        failure=failure_config(BenchmarkConfig(), "action_offset", method),
+        failure=failure_config(BenchmarkConfig(), args.condition, method),
         operator=operator,
         render_mode=None,
     )

@@ -2,7 +2,7 @@
 
     MUJOCO_GL=egl .venv/bin/python tools/oracle_correction.py --policy <ACT checkpoint> [--task <gym-aloha id>] \
         [--episodes 50] [--earlier 0] [--scale 1.0] [--n_action_steps 50] [--sight_steps 25] [--takeover] \
-        [--rotations] [--word_size | --said_size | --cancel]
+        [--rotations] [--word_size | --said_size | --cancel] [--condition action_offset]
 
 Under `action_offset`, from `--earlier` steps before the simulated operator's moment, every action of the
 policy is shifted by `-scale` times the true fault through the same IK as the fault (envs.ActionOffset), so
@@ -22,6 +22,11 @@ all that continuous feedback tells a correction.
 (_oracle.cancel, through the fault's own solver state): the arm runs what the policy commands. For a
 turn, the opposite turn's fresh solve can land on another wrist branch than the one the fault's solves have
 followed since the first step (docs/env.md). No feedback carries what --cancel reads.
+`--condition perception_offset` shifts the policy's actions the same way under that condition: the arm goes
+where the object really is, not where it is perceived. Under `object_shift` no fault vector says how far the
+policy misses (it partly follows the object it sees), so `--takeover` is that condition's bound.
+`--both_arms` shifts both arms' actions by the fault (not only the faulty arm's): on cube transfer both arms act
+on the one cube, so a perception fault on either side misleads both.
 Seeds 100000 upward, the benchmark's; one line per episode (arm, word, size, success), then the counts per arm.
 """
 
@@ -36,10 +41,17 @@ import numpy as np
 from _oracle import cancel
 from _policy import action, add_fault_args, fault_env, load
 from lerobot_orpa.core.feedback import ROTATIONS
+from lerobot_orpa.core.robot import ARMS
 from lerobot_orpa.envs.failure import ActionOffset
 from lerobot_orpa.kinematics import AlohaKinematics
 from lerobot_orpa.kinematics.shift import SHIFT_TOLERANCES
 from lerobot_orpa.sim.scripted import scripted_trajectory
+
+OTHER_ARM = {ARMS[0]: ARMS[1], ARMS[1]: ARMS[0]}
+
+
+def shift_both(first: ActionOffset, second: ActionOffset, action: np.ndarray) -> np.ndarray:
+    return second(first(action))
 
 
 def main() -> None:
@@ -62,12 +74,17 @@ def main() -> None:
     parser.add_argument(
         "--said_size", action="store_true", help="correct by the continuous operator's vector, from when it speaks"
     )
+    parser.add_argument("--both_arms", action="store_true", help="shift both arms' actions, not the faulty one's")
     parser.add_argument(
         "--cancel", action="store_true", help="command what the fault executes as the policy's action (no --scale)"
     )
     args = parser.parse_args()
     if args.cancel and (args.word_size or args.said_size or args.scale != 1.0):
         parser.error("--cancel undoes the fault itself; drop --word_size, --said_size and --scale")
+    if args.both_arms and (args.cancel or args.said_size or args.takeover):
+        parser.error("--both_arms shifts by the fault; drop --cancel, --said_size and --takeover")
+    if args.cancel and args.condition != "action_offset":
+        parser.error("--cancel undoes an action_offset fault; give --condition action_offset")
     if args.said_size and (args.word_size or args.takeover or args.earlier):
         parser.error(
             "--said_size corrects from when the operator speaks, by what it says; drop --word_size, "
@@ -91,6 +108,10 @@ def main() -> None:
             correct = partial(cancel, env)
         else:
             correct = None if args.said_size else ActionOffset(kinematics, fault.arm, -args.scale * offset)
+            if args.both_arms:
+                correct = partial(
+                    shift_both, correct, ActionOffset(kinematics, OTHER_ARM[fault.arm], -args.scale * offset)
+                )
         demo = scripted_trajectory(env.task, ep.object_pose) if args.takeover else None
         arm = slice(0, 7) if fault.arm == "left" else slice(7, 14)  # its joints and gripper
         success = False
@@ -111,7 +132,7 @@ def main() -> None:
     total = sum(n for (_, s), n in counts.items() if s)
     print(
         f"earlier={args.earlier} scale={args.scale} word_size={args.word_size} said_size={args.said_size} "
-        f"cancel={args.cancel}: "
+        f"cancel={args.cancel} both_arms={args.both_arms} condition={args.condition}: "
         f"{total}/{args.episodes}; "
         + ", ".join(f"{arm} {counts[arm, True]}/{counts[arm, True] + counts[arm, False]}" for arm in ("left", "right"))
     )
