@@ -57,6 +57,11 @@ def act_stats(image_shape: tuple[int, int, int] | None = None, env_dim: int = EN
     return stats
 
 
+TINY_SIZES = {"dim_model": 32, "n_heads": 2, "dim_feedforward": 64, "latent_dim": 4} | {
+    f"n_{part}_layers": 1 for part in ("encoder", "decoder", "vae_encoder")
+}
+
+
 def make_tiny_act(
     path: Path,
     chunk_size: int = 10,
@@ -65,8 +70,10 @@ def make_tiny_act(
     env_dim: int = ENV_DIM,
     seed: int = 0,
     temporal_ensemble_coeff: float | None = None,
+    sizes: dict | None = None,
 ) -> Path:
-    """A small, randomly initialised ACT with its processors, saved as a lerobot-train checkpoint is."""
+    """A small, randomly initialised ACT with its processors, saved as a lerobot-train checkpoint is; `sizes`
+    (ACTConfig fields) replace TINY_SIZES' values, for a real-size ACT (tools/bench_policy.py)."""
     torch.manual_seed(seed)
     inputs = {"observation.state": PolicyFeature(FeatureType.STATE, (STATE_DIM,))}
     if env_dim:
@@ -79,13 +86,7 @@ def make_tiny_act(
         chunk_size=chunk_size,
         n_action_steps=n_action_steps,
         temporal_ensemble_coeff=temporal_ensemble_coeff,
-        dim_model=32,
-        n_heads=2,
-        dim_feedforward=64,
-        n_encoder_layers=1,
-        n_decoder_layers=1,
-        n_vae_encoder_layers=1,
-        latent_dim=4,
+        **(TINY_SIZES | (sizes or {})),
         pretrained_backbone_weights=None,
         device="cpu",
         normalization_mapping={

@@ -4,6 +4,8 @@ through the same preprocessing lerobot-eval uses (one env, batch of 1), and a be
 
 from __future__ import annotations
 
+import argparse
+
 import numpy as np
 import torch
 from lerobot.configs.policies import PreTrainedConfig
@@ -75,3 +77,13 @@ def fault_env(args, **operator) -> AlohaOrpaGymEnv:
         operator=operator,
         render_mode=None,
     )
+
+
+def fault_run(description: str, episodes: int, policy_help: str = "a saved act folder", **operator):
+    """A diagnostic's common start: --policy and the fault flags parsed, the policy loaded, its env made; returns
+    (args, policy, pre, post, env)."""
+    parser = argparse.ArgumentParser(description=description, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--policy", required=True, help=policy_help)
+    add_fault_args(parser, episodes=episodes)
+    args = parser.parse_args()
+    return (args, *load(args.policy), fault_env(args, **operator))

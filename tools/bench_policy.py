@@ -14,16 +14,16 @@ import argparse
 import sys
 import tempfile
 import time
+from dataclasses import fields
 from pathlib import Path
 
 import torch
-from lerobot.configs.types import FeatureType, NormalizationMode, PolicyFeature
 from lerobot.policies.act.configuration_act import ACTConfig
 from lerobot.policies.act.modeling_act import ACTPolicy
 from lerobot.policies.factory import make_pre_post_processors
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from factories import act_stats  # noqa: E402
+from factories import TINY_SIZES, make_tiny_act  # noqa: E402
 from lerobot_orpa.core.feedback import PERTURBED_ACTION, Feedback  # noqa: E402
 from lerobot_orpa.policies.act_orpa.configuration_act_orpa import ActOrpaConfig  # noqa: E402
 from lerobot_orpa.policies.act_orpa.modeling_act_orpa import ActOrpaPolicy  # noqa: E402
@@ -33,33 +33,15 @@ TIERS = {
     "state": dict(dim_model=256, dim_feedforward=1024, n_encoder_layers=2, chunk_size=50, n_action_steps=50),
     "vision": dict(chunk_size=100, n_action_steps=100),
 }
+ACT_SIZES = {f.name: f.default for f in fields(ACTConfig) if f.name in TINY_SIZES}  # lerobot's ACT defaults
 
 
 def make_base(path: Path, tier: str) -> Path:
-    inputs = {"observation.state": PolicyFeature(FeatureType.STATE, (14,))}
-    image = tier == "vision"
-    if image:
-        inputs["observation.images.top"] = PolicyFeature(FeatureType.VISUAL, (3, 480, 640))
-    else:
-        inputs["observation.environment_state"] = PolicyFeature(FeatureType.ENV, (7,))
-    cfg = ACTConfig(
-        input_features=inputs,
-        output_features={"action": PolicyFeature(FeatureType.ACTION, (14,))},
-        pretrained_backbone_weights=None,
-        device="cpu",
-        normalization_mapping={
-            "VISUAL": NormalizationMode.MEAN_STD,
-            "STATE": NormalizationMode.MEAN_STD,
-            "ENV": NormalizationMode.MIN_MAX,
-            "ACTION": NormalizationMode.MEAN_STD,
-        },
-        **TIERS[tier],
-    )
-    policy = ACTPolicy(cfg)
-    pre, post = make_pre_post_processors(cfg, dataset_stats=act_stats((3, 480, 640) if image else None))
-    for x in (policy, pre, post):
-        x.save_pretrained(path)
-    return path
+    sizes = ACT_SIZES | TIERS[tier]
+    chunk = {name: sizes.pop(name) for name in ("chunk_size", "n_action_steps")}
+    if tier == "vision":
+        return make_tiny_act(path, image_shape=(3, 480, 640), env_dim=0, sizes=sizes, **chunk)
+    return make_tiny_act(path, env_dim=7, sizes=sizes, **chunk)
 
 
 def observation(tier: str) -> dict:

@@ -11,22 +11,16 @@ direction x size): the whole error it sees (`full`) and the word's direction tim
 
 from __future__ import annotations
 
-import argparse
-
 import numpy as np
 
-from _policy import add_fault_args, fault_env, load, until_spoken
+from _policy import fault_run, until_spoken
 from lerobot_orpa.core.feedback import DIRECTIONS, ROTATIONS, Feedback
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--policy", required=True, help="a saved act folder (or act_orpa / act_ik)")
-    add_fault_args(parser, episodes=50)
-    args = parser.parse_args()
-
-    policy, pre, post = load(args.policy)
-    env = fault_env(args, mode="continuous", vector="full")
+    args, policy, pre, post, env = fault_run(
+        __doc__, 50, "a saved act folder (or act_orpa / act_ik)", mode="continuous", vector="full"
+    )
     distances = {(kind, name): [] for kind in ("shift", "turn") for name in ("full", "named")}
     for seed in range(args.seed, args.seed + args.episodes):
         said, ep = until_spoken(policy, pre, post, env, seed), env.episode

@@ -12,20 +12,13 @@ act as the base does. One line per wrong word (seed, arm, fault, size, moment, w
 
 from __future__ import annotations
 
-import argparse
 from collections import Counter
 
-from _policy import add_fault_args, fault_env, load, until_spoken
+from _policy import fault_run, until_spoken
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--policy", required=True, help="a saved act folder")
-    add_fault_args(parser, episodes=200)
-    args = parser.parse_args()
-
-    policy, pre, post = load(args.policy)
-    env = fault_env(args)
+    args, policy, pre, post, env = fault_run(__doc__, 200)
     right, total = Counter(), Counter()
     for seed in range(args.seed, args.seed + args.episodes):
         word, ep = until_spoken(policy, pre, post, env, seed).token, env.episode
