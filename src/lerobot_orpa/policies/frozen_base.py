@@ -257,8 +257,6 @@ class Ledgers:
 
     def __init__(self):
         self.ledgers: list[FeedbackLedger] = []
-        self._unnamed: Callable[[int], int] | None = None
-        self._asks: list[Callable[[], int] | None] = []  # unnamed bound to each sample, made once per batch size
 
     def hear(self, feedback: FeedbackBatch, unnamed: Callable[[int], int] | None = None) -> bool:
         """This step's feedback, sample by sample; True if any sample's requests changed. A batch of another size
@@ -268,13 +266,10 @@ class Ledgers:
         fresh = len(self.ledgers) != n
         if fresh:
             self.ledgers = [FeedbackLedger() for _ in range(n)]
-        if fresh or unnamed != self._unnamed:
-            self._unnamed = unnamed
-            self._asks = [None if unnamed is None else partial(unnamed, i) for i in range(n)]
         token, arm, vector = (x.cpu().numpy() for x in (feedback.token, feedback.arm, feedback.vector))
         utterance = np.zeros(n, np.int64) if feedback.utterance is None else feedback.utterance.cpu().numpy()
         changed = [
-            ledger.hear(token[i], vector[i], arm[i], utterance[i], self._asks[i])
+            ledger.hear(token[i], vector[i], arm[i], utterance[i], None if unnamed is None else partial(unnamed, i))
             for i, ledger in enumerate(self.ledgers)
         ]
         return fresh or any(changed)
